@@ -1,0 +1,7 @@
+"""Benchmarks run by `pixelracer bench NAME`: each module has `run(args) -> dict` and `add_arguments(parser)`.
+
+Register a new benchmark by adding its module name to BENCHMARKS.
+"""
+BENCHMARKS = {
+    "sim": "pixelracer.bench.sim",
+}

@@ -1,0 +1,39 @@
+"""`pixelracer bench NAME [--json]`: run a benchmark and print its figures."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import platform
+
+from ..bench import BENCHMARKS
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bench", help="run a benchmark and print its figures (JSON with --json)")
+    bsub = p.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
+    for name, module in BENCHMARKS.items():
+        mod = importlib.import_module(module)
+        bp = bsub.add_parser(name, help=(mod.__doc__ or "").strip().splitlines()[0])
+        bp.add_argument("--json", action="store_true", help="print one JSON object")
+        mod.add_arguments(bp)
+        bp.set_defaults(func=_runner(mod))
+
+
+def machine_info() -> dict:
+    import os
+    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def _runner(mod):
+    def run(args: argparse.Namespace) -> int:
+        result = mod.run(args)
+        result["machine"] = machine_info()
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            for k, v in result.items():
+                print(f"{k:>28}: {v}")
+        return 0
+    return run
