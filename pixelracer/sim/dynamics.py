@@ -216,9 +216,38 @@ def _timing(st, s_old, s_new, dt, length, sectors, speed):
             st[ST_NEXT_SECTOR] = k + 1.0
 
 
+@njit(cache=True, inline="always")
+def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp, dt, abs_on, tcs_on):
+    """New wheel speed: drive torque and tyre reaction (semi-implicit, secant stiffness), brakes,
+    then the ABS and traction-control limits."""
+    c = radius * k_sec / denom
+    new_w = (inertia * omega / dt + t_drive + c * vl) / (inertia / dt + c * radius)
+    dw = t_brake * dt / inertia
+    before = new_w
+    if new_w > dw:
+        new_w -= dw
+    elif new_w < -dw:
+        new_w += dw
+    else:
+        new_w = 0.0
+    if abs_on and vl > 1.0:
+        w_min = vl * (1.0 - ABS_SLIP_FRACTION * kp) / radius
+        if new_w < w_min:
+            new_w = min(before, w_min)
+    if tcs_on and t_drive > 0.0:
+        w_max = (vl + TCS_SLIP_FRACTION * kp * denom) / radius
+        if new_w > w_max:
+            new_w = max(w_max, min(omega, new_w))
+    if new_w > MAX_WHEEL_SPEED:
+        new_w = MAX_WHEEL_SPEED
+    elif new_w < -MAX_WHEEL_SPEED:
+        new_w = -MAX_WHEEL_SPEED
+    return new_w
+
+
 @njit(cache=True)
 def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyre_f, tyre_r,
-             geom, ds, length, surf, sectors):
+             geom, ds, length, surf, sectors, k_secant):
     m = cp[P_MASS]
     a, b, h = cp[P_A], cp[P_B], cp[P_H]
     wb = a + b
@@ -340,37 +369,7 @@ def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyr
         slip = math.sqrt((kappa / tyre[T_KP]) ** 2 + (tan_alpha / tyre[T_AP]) ** 2)
         if slip > slip_max:
             slip_max = slip
-        # wheel spin: drive torque, LSD coupling, tyre reaction (semi-implicit), then brakes
-        axle = 0 if front else 1
-        t_drive = 0.5 * t_axle * share[axle]
-        mate = w[k + 1] if k % 2 == 0 else w[k - 1]
-        t_drive -= lsd * (omega - mate) if share[axle] > 0.0 else 0.0
-        inertia = cp[P_WHEEL_I] + (i_engine if share[axle] > 0.0 else 0.0)
-        c = radius * k_sec / denom
-        new_w = (inertia * omega / dt + t_drive + c * vl) / (inertia / dt + c * radius)
-        bias = cp[P_BRAKE_BIAS] if front else 1.0 - cp[P_BRAKE_BIAS]
-        t_brake = 0.5 * brake * cp[P_BRAKE_F] * bias * radius
-        dw = t_brake * dt / inertia
-        before = new_w
-        if new_w > dw:
-            new_w -= dw
-        elif new_w < -dw:
-            new_w += dw
-        else:
-            new_w = 0.0
-        if cp[P_ABS] > 0.5 and brake > 0.0 and vl > 1.0:
-            w_min = vl * (1.0 - ABS_SLIP_FRACTION * tyre[T_KP]) / radius
-            if new_w < w_min:
-                new_w = min(before, w_min)
-        if cp[P_TCS] > 0.5 and t_drive > 0.0 and share[axle] > 0.0:
-            w_max = (vl + TCS_SLIP_FRACTION * tyre[T_KP] * denom) / radius
-            if new_w > w_max:
-                new_w = max(w_max, min(omega, new_w))
-        if new_w > MAX_WHEEL_SPEED:
-            new_w = MAX_WHEEL_SPEED
-        elif new_w < -MAX_WHEEL_SPEED:
-            new_w = -MAX_WHEEL_SPEED
-        st[ST_W_FL + k] = new_w
+        k_secant[k] = k_sec
 
     # ---- chassis ----
     drag = q * cp[P_CDA] * (1.0 if vx >= 0.0 else -1.0)
@@ -382,6 +381,27 @@ def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyr
     st[ST_VY] = vy + dt * (ay - r * vx)
     st[ST_R] = r + dt * mz / cp[P_IZ]
     st[ST_YAW] = yaw + dt * st[ST_R]
+    # wheels after the chassis, against the new contact-patch speeds: a wheel solved against the
+    # old speed would lag the car and act as spurious inertia (hundreds of kg at low speed)
+    for k in range(4):
+        front = k < 2
+        axle = 0 if front else 1
+        radius = cp[P_RF] if front else cp[P_RR]
+        dk = delta if front else 0.0
+        vl = (st[ST_VX] - st[ST_R] * yw[k]) * math.cos(dk) + (st[ST_VY] + st[ST_R] * xw[k]) * math.sin(dk)
+        denom = max(abs(vl), V_LOW)
+        omega = w[k]
+        mate = w[k + 1] if k % 2 == 0 else w[k - 1]
+        t_drive = 0.5 * t_axle * share[axle]
+        driven = share[axle] > 0.0
+        if driven:
+            t_drive -= lsd * (omega - mate)
+        inertia = cp[P_WHEEL_I] + (i_engine if driven else 0.0)
+        bias = cp[P_BRAKE_BIAS] if front else 1.0 - cp[P_BRAKE_BIAS]
+        t_brake = 0.5 * brake * cp[P_BRAKE_F] * bias * radius
+        kp = (tyre_f if front else tyre_r)[T_KP]
+        st[ST_W_FL + k] = _wheel_speed(omega, vl, denom, k_secant[k], t_drive, t_brake, inertia, radius, kp, dt,
+                                       brake > 0.0 and cp[P_ABS] > 0.5, driven and cp[P_TCS] > 0.5)
     c2, s2 = math.cos(st[ST_YAW]), math.sin(st[ST_YAW])
     st[ST_X] += dt * (st[ST_VX] * c2 - st[ST_VY] * s2)
     st[ST_Y] += dt * (st[ST_VX] * s2 + st[ST_VY] * c2)
@@ -442,6 +462,7 @@ def step_cars(state, steer_target, throttle, brake, frames, substeps, cp, curve_
     dt = 1.0 / (FRAME_HZ * substeps)
     total = frames * substeps
     lock = cp[P_LOCK]
+    k_secant = np.empty(4)
     for i in range(n):
         st = state[i]
         target = min(max(steer_target[i], -lock), lock)
@@ -454,5 +475,5 @@ def step_cars(state, steer_target, throttle, brake, frames, substeps, cp, curve_
                 steer = start + (target - start) * j / total
                 st[ST_STEER] = steer
                 _substep(st, steer, throttle[i], brake[i], dt, cp, curve_rpm, curve_nm, gears, tyre_f, tyre_r,
-                         geom, ds, length, surf, sectors)
+                         geom, ds, length, surf, sectors, k_secant)
             _update_pose(st, geom, ds, length, 1.0 / FRAME_HZ)
