@@ -4,4 +4,5 @@ Register a new benchmark by adding its module name to BENCHMARKS.
 """
 BENCHMARKS = {
     "sim": "pixelracer.bench.sim",
+    "env": "pixelracer.bench.env",
 }

@@ -130,30 +130,36 @@ class World:
             row[S.ST_PITCH_RATE] = row[S.ST_ROLL_RATE] = 0.0
 
     # ---- stepping ----
-    def step(self, steer, throttle, brake, frames: int = FRAMES_PER_STEP) -> None:
-        """Advance all cars by `frames` 60 Hz frames.
+    def step(self, steer, throttle, brake, frames: int = FRAMES_PER_STEP, cars=None) -> None:
+        """Advance the cars by `frames` 60 Hz frames (all cars, or only the indices in `cars`).
 
         steer: road-wheel steering angle (rad) to reach by the end of the step (linear in between),
-        clipped to the car's lock; throttle and brake: in [0, 1] (clipped). Scalars broadcast.
-        NaN or infinite inputs raise ValueError and change nothing.
+        clipped to the car's lock; throttle and brake: in [0, 1] (clipped). Scalars broadcast; arrays
+        have one value per stepped car. NaN or infinite inputs raise ValueError and change nothing.
         """
-        n = self.num_cars
+        idx = None if cars is None else np.atleast_1d(np.asarray(cars, dtype=np.int64))
+        n = self.num_cars if idx is None else len(idx)
         steer = _as_batch("steer", steer, n)
         throttle = _as_batch("throttle", throttle, n, 0.0, 1.0)
         brake = _as_batch("brake", brake, n, 0.0, 1.0)
         frames = int(frames)
         if frames < 1:
             raise ValueError(f"frames must be >= 1, got {frames}")
+        if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= self.num_cars):
+            raise ValueError(f"cars: indices must lie in [0, {self.num_cars}), got {idx.tolist()}")
+        state = self.state if idx is None else np.ascontiguousarray(self.state[idx])
         t = self.track
         done = 0
         while done < frames:
             chunk = min(MAX_FRAMES_PER_CALL, frames - done)
-            start = self.state[:, S.ST_STEER].copy()
+            start = state[:, S.ST_STEER].copy()
             # each chunk ends on the straight line between the start angle and the target
             target = start + (steer - start) * (chunk / (frames - done)) if chunk < frames - done else steer
-            step_cars(self.state, target, throttle, brake, chunk, self.substeps, self.car.params,
+            step_cars(state, target, throttle, brake, chunk, self.substeps, self.car.params,
                       self.car.curve_rpm, self.car.curve_nm, self.car.gears, self._tyre_packed,
                       self._tyre_packed, t.geom, t.ds, t.length, self._surf, self._sectors)
+            if idx is not None:
+                self.state[idx] = state
             self._collect_laps()
             done += chunk
 

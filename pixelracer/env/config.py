@@ -1,0 +1,87 @@
+"""Environment configuration: one frozen dataclass, validated, with the paper's defaults."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from ..scenarios import SCENARIOS, get_scenario
+from .reward import RewardConfig
+
+TIMING_MODES = ("sync", "realtime")
+MIRROR_MODES = ("on", "masked", "off")
+IMAGE_SIZES_HINT = "an int from 8 to 1024 (64 is the paper's; 32 for its ablation)"
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines a pixelracer task.
+
+    Scenario fields (`track`, `car`, `tyre`, `condition`) default to those of `scenario`; set any
+    of them to change one thing (the perturbation study's other car or time of day).
+    """
+
+    scenario: str | None = "monza"
+    track: str | None = None
+    car: str | None = None
+    tyre: str | None = None
+    condition: str | None = None
+    # observation
+    image: bool = True
+    image_size: int = 64
+    grayscale: bool = False
+    mirror: str = "on"                 # on | masked (black) | off
+    include_velocity: bool = True
+    include_acceleration: bool = True
+    course_horizon_s: float = 5.9      # 59 points at 0.1 s steps; the paper's ablations use 2 and 4
+    proprio_noise_pct: float = 0.0     # multiplicative Gaussian noise, std in % of each value
+    pixel_dropout_pct: float = 0.0     # % of image pixels set to black at random, each step
+    # episode
+    episode_seconds: float = 150.0
+    max_launch_speed_kmh: float = 104.607
+    reset_width_margin: float = 0.05   # lateral starts reach 5 % of the track width beyond each limit
+    reset_heading_lookahead_m: float = 30.0
+    early_termination: bool = False    # end an episode when stuck or driving the wrong way
+    stuck_seconds: float = 5.0
+    # timing
+    timing: str = "sync"               # sync | realtime
+    latency_frames: tuple[int, int] = (2, 4)  # realtime: delay sampled uniformly in frames (60 Hz), inclusive
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self):
+        if self.scenario is not None:
+            get_scenario(self.scenario)  # raises with the allowed names
+        elif None in (self.track, self.car, self.tyre, self.condition):
+            raise ValueError("without a scenario, track, car, tyre and condition must all be given "
+                             f"(scenarios: {', '.join(SCENARIOS)})")
+        if self.timing not in TIMING_MODES:
+            raise ValueError(f"timing must be one of {TIMING_MODES}, got {self.timing!r}")
+        if self.mirror not in MIRROR_MODES:
+            raise ValueError(f"mirror must be one of {MIRROR_MODES}, got {self.mirror!r}")
+        if not isinstance(self.image_size, int) or not 8 <= self.image_size <= 1024:
+            raise ValueError(f"image_size must be {IMAGE_SIZES_HINT}, got {self.image_size!r}")
+        if not 0.1 <= self.course_horizon_s <= 30.0:
+            raise ValueError(f"course_horizon_s must lie in [0.1, 30] s, got {self.course_horizon_s}")
+        for name in ("proprio_noise_pct", "pixel_dropout_pct"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 100.0:
+                raise ValueError(f"{name} must lie in [0, 100], got {v}")
+        if self.episode_seconds < 0.1:
+            raise ValueError(f"episode_seconds must be >= 0.1, got {self.episode_seconds}")
+        lo, hi = self.latency_frames
+        if not 0 <= lo <= hi <= 6:
+            raise ValueError(f"latency_frames must be (lo, hi) with 0 <= lo <= hi <= 6 frames (0.1 s), got {self.latency_frames}")
+
+    def resolved(self) -> dict[str, str]:
+        """The track, car, tyre and condition this config runs."""
+        base = get_scenario(self.scenario) if self.scenario else None
+        return {k: getattr(self, k) or getattr(base, k) for k in ("track", "car", "tyre", "condition")}
+
+    @property
+    def max_steps(self) -> int:
+        return int(round(self.episode_seconds * 10))
+
+    def replace(self, **changes) -> "EnvConfig":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)

@@ -1,0 +1,221 @@
+"""`RaceCore`: N cars of one task in one batched world, shared by the single and the vector env.
+
+It turns actions into simulator controls, steps the world, renders, builds observations, computes
+the reward components and keeps each car's episode bookkeeping. Each car has its own random
+generator, so car i of a vector env seeded with `seed` behaves exactly like a single env seeded
+with `seed + i`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..sim import World
+from ..sim import state as S
+from .config import EnvConfig
+from .observation import COURSE_MIN_SPEED, COURSE_POINTS, build_proprio, course_points
+from .reward import reward_components, total_reward
+
+STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +-3 degrees a step
+FRAMES = 6
+
+
+class RaceCore:
+    def __init__(self, cfg: EnvConfig, num_cars: int):
+        self.cfg = cfg
+        names = cfg.resolved()
+        self.names = names
+        self.n = int(num_cars)
+        self.world = World(names["track"], names["car"], names["tyre"], num_cars=self.n)
+        self.track = self.world.track
+        self.renderer = None
+        if cfg.image:
+            from ..render import Renderer
+            self.renderer = Renderer(self.track, condition=names["condition"], size=cfg.image_size,
+                                     mirror=cfg.mirror)
+        self.rngs = [np.random.default_rng() for _ in range(self.n)]
+        self.steps = np.zeros(self.n, dtype=np.int64)
+        self.steer_hist = np.zeros((self.n, 3))
+        self.prev = {"progress": np.zeros(self.n), "off": np.zeros(self.n), "wall": np.zeros(self.n),
+                     "z": np.zeros(self.n)}
+        self.vz = np.zeros(self.n)
+        self.stuck_time = np.zeros(self.n)
+        self.pending = np.zeros((self.n, 2))   # realtime mode: the action still in effect
+        self.pixel_mask: np.ndarray | None = None
+
+    # ---- resets ----
+    def seed(self, i: int, seed: int | None) -> None:
+        self.rngs[i] = np.random.default_rng(seed)
+
+    def reset_car(self, i: int, options: dict | None = None) -> None:
+        """Place car i: the paper's random start, or a deterministic one from options.
+
+        options: {"s": m, "offset": m (+ left), "speed": m/s, "heading_offset": rad}; missing keys
+        take s=0, offset=0, speed=0, heading_offset=0 when any key is given.
+        """
+        cfg, rng, track = self.cfg, self.rngs[i], self.track
+        if options:
+            allowed = {"s", "offset", "speed", "heading_offset"}
+            unknown = set(options) - allowed
+            if unknown:
+                raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+            vals = {k: float(options.get(k, 0.0)) for k in allowed}
+            bad = [k for k, v in vals.items() if not math.isfinite(v)]
+            if bad:
+                raise ValueError(f"reset options: {bad} must be finite numbers")
+            s, n, v, dpsi = vals["s"], vals["offset"], vals["speed"], vals["heading_offset"]
+        else:
+            s = rng.uniform(0.0, track.length)
+            wl, wr = (float(a[0]) for a in track.width(np.array([s])))
+            margin = cfg.reset_width_margin * (wl + wr)
+            n = rng.uniform(-wr - margin, wl + margin)
+            v = rng.uniform(0.0, cfg.max_launch_speed_kmh / 3.6)
+            here = track.to_world(np.array([s]), np.array([n]))[0]
+            ahead = track.sample(np.array([s + cfg.reset_heading_lookahead_m]))[0]
+            yaw = math.atan2(ahead[1] - here[1], ahead[0] - here[0])
+            dpsi = float(np.angle(np.exp(1j * (yaw - track.heading(np.array([s]))[0]))))
+        self.world.reset(cars=[i], s=s, n=n, speed=v, heading_offset=dpsi)
+        st = self.world.state[i]
+        self.steps[i] = 0
+        self.steer_hist[i] = st[S.ST_STEER]
+        self.prev["progress"][i] = st[S.ST_PROGRESS]
+        self.prev["off"][i] = st[S.ST_OFF_TIME]
+        self.prev["wall"][i] = st[S.ST_WALL_TIME]
+        self.prev["z"][i] = st[S.ST_Z]
+        self.vz[i] = 0.0
+        self.stuck_time[i] = 0.0
+        self.pending[i] = 0.0
+
+    # ---- stepping ----
+    @staticmethod
+    def check_actions(actions: np.ndarray, n: int) -> np.ndarray:
+        """Validate (n, 2) actions (wrong shape or NaN: ValueError) and clip them to [-1, 1]."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (n, 2):
+            want = "(2,)" if n == 1 else f"({n}, 2)"
+            raise ValueError(f"action must have shape {want} (delta steering, throttle/brake), got {np.shape(actions)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or infinite values: {actions!r}")
+        return np.clip(a, -1.0, 1.0)
+
+    def _controls(self, a: np.ndarray, steer_from: np.ndarray):
+        lock = self.world.car.lock_rad
+        target = np.clip(steer_from + a[:, 0] * STEER_STEP_RAD, -lock, lock)
+        return target, np.maximum(a[:, 1], 0.0), np.maximum(-a[:, 1], 0.0)
+
+    def step(self, actions: np.ndarray):
+        """Advance all cars one 10 Hz step; returns (reward, components, terminated, truncated)."""
+        a = self.check_actions(actions, self.n)
+        st = self.world.state
+        steer_now = st[:, S.ST_STEER].copy()
+        if self.cfg.timing == "sync":
+            self.world.step(*self._controls(a, steer_now), frames=FRAMES)
+        else:
+            self._step_with_latency(a, steer_now)
+        self.steps += 1
+        self.steer_hist = np.stack([st[:, S.ST_STEER], self.steer_hist[:, 0], self.steer_hist[:, 1]], axis=1)
+        speed = self.world.speed
+        progress, off, wall = st[:, S.ST_PROGRESS].copy(), st[:, S.ST_OFF_TIME].copy(), st[:, S.ST_WALL_TIME].copy()
+        comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall - self.prev["wall"],
+                                  speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
+                                  self.cfg.reward)
+        self.vz = (st[:, S.ST_Z] - self.prev["z"]) / (FRAMES / 60.0)
+        self.prev["progress"], self.prev["off"], self.prev["wall"] = progress, off, wall
+        self.prev["z"] = st[:, S.ST_Z].copy()
+        reward = total_reward(comps, self.cfg.reward)
+        truncated = self.steps >= self.cfg.max_steps
+        terminated = np.zeros(self.n, dtype=bool)
+        if self.cfg.early_termination:
+            terminated = self._stuck_or_wrong_way(speed, comps["progress"])
+        return reward, comps, terminated, truncated & ~terminated
+
+    def _step_with_latency(self, a: np.ndarray, steer_now: np.ndarray) -> None:
+        """Realtime mode: the previous action keeps acting for a sampled delay, then the new one.
+
+        The previous action's steering had already reached its target, so during the delay the
+        wheel angle holds and the previous pedals act; the new steering change then happens over
+        the frames left in the step.
+        """
+        lo, hi = self.cfg.latency_frames
+        delay = np.array([rng.integers(lo, hi + 1) for rng in self.rngs])
+        _, old_thr, old_brk = self._controls(self.pending, steer_now)
+        for d in np.unique(delay):
+            cars = np.nonzero(delay == d)[0]
+            if d > 0:
+                self.world.step(steer_now[cars], old_thr[cars], old_brk[cars], frames=int(d), cars=cars)
+            if d < FRAMES:
+                steer_mid = self.world.state[cars, S.ST_STEER]
+                target, thr, brk = self._controls(a[cars], steer_mid)
+                self.world.step(target, thr, brk, frames=FRAMES - int(d), cars=cars)
+        self.pending = a
+
+    def _stuck_or_wrong_way(self, speed: np.ndarray, progress: np.ndarray) -> np.ndarray:
+        slow = (speed < 1.0) | (progress < 0.0)
+        self.stuck_time = np.where(slow, self.stuck_time + FRAMES / 60.0, 0.0)
+        return self.stuck_time >= self.cfg.stuck_seconds - 1e-9
+
+    # ---- observations ----
+    def observe(self) -> dict[str, np.ndarray]:
+        """The batch of observations (dict of arrays with the car index first)."""
+        cfg, st = self.cfg, self.world.state
+        obs = {}
+        if self.renderer is not None:
+            obs["image"] = self._image()
+        proprio = build_proprio(st, self.vz, self.steer_hist, cfg.include_velocity, cfg.include_acceleration)
+        if cfg.proprio_noise_pct > 0:
+            noise = np.stack([rng.normal(0.0, cfg.proprio_noise_pct / 100.0, proprio.shape[1]) for rng in self.rngs])
+            proprio = (proprio * (1.0 + noise)).astype(np.float32)
+        obs["proprio"] = proprio
+        course = np.empty((self.n, 3 * COURSE_POINTS * 3))
+        course_points(st, self.track.geom, self.track.ds, self.track.length, cfg.course_horizon_s,
+                      COURSE_MIN_SPEED, course)
+        obs["course"] = course.astype(np.float32)
+        return obs
+
+    def _image(self) -> np.ndarray:
+        cfg = self.cfg
+        img = self.renderer.render(*self.world.pose())
+        if cfg.pixel_dropout_pct > 0:
+            h, w = img.shape[1:3]
+            for i, rng in enumerate(self.rngs):
+                drop = rng.random((h, w)) < cfg.pixel_dropout_pct / 100.0
+                img[i][drop] = 0
+        if self.pixel_mask is not None:
+            img[:, self.pixel_mask] = 0
+        if cfg.grayscale:
+            gray = img.astype(np.float32) @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
+            img = np.clip(gray + 0.5, 0, 255).astype(np.uint8)[..., None]
+        return img
+
+    def set_pixel_mask(self, mask: np.ndarray | None) -> None:
+        """Black out these pixels (bool (H, W)) in every following image; None removes the mask."""
+        if mask is None:
+            self.pixel_mask = None
+            return
+        mask = np.asarray(mask, dtype=bool)
+        want = (self.cfg.image_size, self.cfg.image_size)
+        if mask.shape != want:
+            raise ValueError(f"pixel mask must have shape {want}, got {mask.shape}")
+        self.pixel_mask = mask
+
+    # ---- info ----
+    def info(self, i: int, comps: dict[str, np.ndarray] | None = None) -> dict:
+        """Everything about car i a user plots or logs (see docs/env.md)."""
+        st = self.world.state[i]
+        laps = self.world.laps[i]
+        out = {
+            "step": int(self.steps[i]), "time_s": float(self.steps[i] * FRAMES / 60.0),
+            "lap_count": len(laps), "lap_times": [lap.time for lap in laps],
+            "sector_times": [list(lap.sectors) for lap in laps], "lap_valid": [lap.valid for lap in laps],
+            "current_lap_valid": bool(st[S.ST_LAP_VALID] > 0.5),
+            "current_lap_time": float(st[S.ST_TIME] - st[S.ST_LAP_START]) if st[S.ST_TIMING] > 0.5 else None,
+            "progress": float(st[S.ST_PROGRESS]), "s": float(st[S.ST_S]), "lateral_offset": float(st[S.ST_N]),
+            "speed": float(math.hypot(st[S.ST_VX], st[S.ST_VY])),
+            "position": [float(st[S.ST_X]), float(st[S.ST_Y]), float(st[S.ST_Z])], "heading": float(st[S.ST_YAW]),
+            "off_course_time": float(st[S.ST_OFF_TIME]), "wall_time": float(st[S.ST_WALL_TIME]),
+            "tyres_off": int(st[S.ST_TYRES_OFF]), "gear": int(st[S.ST_GEAR]) + 1,
+        }
+        if comps is not None:
+            out["reward_components"] = {k: float(v[i]) for k, v in comps.items()}
+        return out

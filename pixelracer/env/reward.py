@@ -1,0 +1,78 @@
+"""The paper's reward, r = r_p + 10 r_o + 10 r_w + 3 r_s + 5 r_h, as small pure functions.
+
+Each component works on arrays (one value per car) so the single and the vector env share them.
+Steering angles are the road-wheel angles in radians.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights and steering-history parameters (the paper's appendix table)."""
+
+    w_progress: float = 1.0
+    w_off_course: float = 10.0
+    w_wall: float = 10.0
+    w_steer_change: float = 3.0
+    w_steer_history: float = 5.0
+    c_d: float = 0.014        # threshold angle (rad)
+    c_s: float = 182.883569   # sensitivity
+    c_o: float = 0.034        # offset (rad)
+
+
+def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
+    """r_p: metres of centre-line progress since the last step."""
+    return np.asarray(progress_delta, dtype=np.float64)
+
+
+def off_course_penalty(off_time_delta: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """r_o = -(s_o,t - s_o,t-1) |v|, s_o the total time with at least three tyres off the track."""
+    return -np.asarray(off_time_delta) * np.abs(speed)
+
+
+def wall_penalty(wall_time_delta: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """r_w = -(s_w,t - s_w,t-1) |v|, s_w the total time in contact with a wall."""
+    return -np.asarray(wall_time_delta) * np.abs(speed)
+
+
+def steer_change_penalty(theta_t: np.ndarray, theta_prev: np.ndarray) -> np.ndarray:
+    """r_s = -|theta_t - theta_t-1| (rad)."""
+    return -np.abs(np.asarray(theta_t) - np.asarray(theta_prev))
+
+
+def steer_history_penalty(theta_t, theta_prev, theta_prev2, cfg: RewardConfig = RewardConfig()) -> np.ndarray:
+    """r_h = -m_t / (1 + exp(-c_s (Delta_t - c_o))).
+
+    delta_t = theta_t - theta_t-1, Delta_t = |delta_t| + |delta_t-1|, and m_t = 1 only when both
+    changes exceed c_d in size and have opposite signs (a zig-zag); 0 otherwise. The paper writes
+    'delta > c_d'; with opposite signs one of the two is negative, so the threshold must be on
+    magnitudes, which is how it is read here.
+    """
+    d_t = np.asarray(theta_t) - np.asarray(theta_prev)
+    d_p = np.asarray(theta_prev) - np.asarray(theta_prev2)
+    mask = (np.abs(d_t) > cfg.c_d) & (np.abs(d_p) > cfg.c_d) & (np.sign(d_t) != np.sign(d_p))
+    big_delta = np.abs(d_t) + np.abs(d_p)
+    return -mask.astype(np.float64) * (1.0 / (1.0 + np.exp(-cfg.c_s * (big_delta - cfg.c_o))))
+
+
+def total_reward(components: dict[str, np.ndarray], cfg: RewardConfig = RewardConfig()) -> np.ndarray:
+    """The weighted sum of the components produced by `reward_components`."""
+    return (cfg.w_progress * components["progress"] + cfg.w_off_course * components["off_course"]
+            + cfg.w_wall * components["wall"] + cfg.w_steer_change * components["steer_change"]
+            + cfg.w_steer_history * components["steer_history"])
+
+
+def reward_components(progress_delta, off_time_delta, wall_time_delta, speed, theta_t, theta_prev, theta_prev2,
+                      cfg: RewardConfig = RewardConfig()) -> dict[str, np.ndarray]:
+    """All five unweighted components, by name."""
+    return {
+        "progress": progress_reward(progress_delta),
+        "off_course": off_course_penalty(off_time_delta, speed),
+        "wall": wall_penalty(wall_time_delta, speed),
+        "steer_change": steer_change_penalty(theta_t, theta_prev),
+        "steer_history": steer_history_penalty(theta_t, theta_prev, theta_prev2, cfg),
+    }
