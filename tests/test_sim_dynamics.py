@@ -211,3 +211,30 @@ def test_bad_inputs_are_clear_errors():
     with pytest.raises(ValueError, match=r"shape \(2,\)"):
         w.step([0.0, 0.0, 0.0], 0.0, 0.0)
     assert np.array_equal(before, w.state)
+
+
+def test_soft_ground_slows_the_car_more_than_asphalt():
+    """Coasting from 30 m/s: asphalt < asphalt run-off < grass < gravel in lost speed."""
+    lost = {}
+    for surface in ("asphalt_runoff", "grass", "gravel"):
+        desc = {"name": "runoff", "layout": [{"straight": 1500}, {"arc": {"radius": 200, "angle": 180}},
+                                              {"straight": 1500}, {"arc": {"radius": 200, "angle": 180}}],
+                "width": {"left": 6, "right": 6}, "runoff": {"surface": surface, "width": 30.0}}
+        w = World(Track.from_description(desc, "<runoff>"), "alfa_romeo_4c", "sport_medium", num_cars=2)
+        w.reset(s=[100, 100], n=[0.0, 20.0], speed=30.0)
+        w.step(0.0, 0.0, 0.0, frames=120)
+        lost["asphalt"] = 30.0 - w.speed[0]
+        lost[surface] = 30.0 - w.speed[1]
+    assert lost["asphalt"] < lost["asphalt_runoff"] < lost["grass"] < lost["gravel"]
+
+
+def test_grass_has_less_grip():
+    """The same steering input at speed yaws the car less on grass than on asphalt."""
+    desc = {"name": "wide", "layout": [{"straight": 1500}, {"arc": {"radius": 200, "angle": 180}},
+                                        {"straight": 1500}, {"arc": {"radius": 200, "angle": 180}}],
+            "width": {"left": 6, "right": 6}, "runoff": {"surface": "grass", "width": 40.0}}
+    w = World(Track.from_description(desc, "<wide>"), "alfa_romeo_4c", "sport_medium", num_cars=2)
+    w.reset(s=[100, 100], n=[0.0, 25.0], speed=25.0)
+    w.step(0.25, 0.0, 0.0, frames=30)
+    ay = np.abs(w.state[:, S.ST_AY])
+    assert ay[1] < 0.7 * ay[0]

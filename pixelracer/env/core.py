@@ -114,7 +114,8 @@ class RaceCore:
         else:
             self._step_with_latency(a, steer_now)
         self.steps += 1
-        self.steer_hist = np.stack([st[:, S.ST_STEER], self.steer_hist[:, 0], self.steer_hist[:, 1]], axis=1)
+        self.steer_hist[:, 1:] = self.steer_hist[:, :2].copy()
+        self.steer_hist[:, 0] = st[:, S.ST_STEER]
         speed = self.world.speed
         progress, off, wall = st[:, S.ST_PROGRESS].copy(), st[:, S.ST_OFF_TIME].copy(), st[:, S.ST_WALL_TIME].copy()
         comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall - self.prev["wall"],
@@ -167,10 +168,10 @@ class RaceCore:
             noise = np.stack([rng.normal(0.0, cfg.proprio_noise_pct / 100.0, proprio.shape[1]) for rng in self.rngs])
             proprio = (proprio * (1.0 + noise)).astype(np.float32)
         obs["proprio"] = proprio
-        course = np.empty((self.n, 3 * COURSE_POINTS * 3))
+        course = np.empty((self.n, 3 * COURSE_POINTS * 3), dtype=np.float32)
         course_points(st, self.track.geom, self.track.ds, self.track.length, cfg.course_horizon_s,
                       COURSE_MIN_SPEED, course)
-        obs["course"] = course.astype(np.float32)
+        obs["course"] = course
         return obs
 
     def _image(self) -> np.ndarray:

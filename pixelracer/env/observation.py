@@ -82,16 +82,27 @@ def course_points(state, geom, ds, length, horizon_s, min_speed, out):
 
 
 @njit(cache=True)
-def car_frame_velocity(state, vz_world, out):
-    """(N, 3) velocity in the car frame from the planar velocity and the world vertical speed."""
+def proprio_kernel(state, vz_world, steer_hist, include_velocity, include_acceleration, out):
+    """Fill out (N, 17 or fewer) with the on-board values (see PROPRIO_FIELDS for the order)."""
     for i in range(state.shape[0]):
         st = state[i]
-        cy, sy = math.cos(st[S.ST_YAW]), math.sin(st[S.ST_YAW])
-        vxw = st[S.ST_VX] * cy - st[S.ST_VY] * sy
-        vyw = st[S.ST_VX] * sy + st[S.ST_VY] * cy
-        x, y, z = _to_car_frame(vxw, vyw, vz_world[i], cy, sy, math.cos(st[S.ST_PITCH]), math.sin(st[S.ST_PITCH]),
-                                math.cos(st[S.ST_ROLL]), math.sin(st[S.ST_ROLL]))
-        out[i, 0], out[i, 1], out[i, 2] = x, y, z
+        j = 0
+        if include_velocity:
+            cy, sy = math.cos(st[S.ST_YAW]), math.sin(st[S.ST_YAW])
+            vxw = st[S.ST_VX] * cy - st[S.ST_VY] * sy
+            vyw = st[S.ST_VX] * sy + st[S.ST_VY] * cy
+            x, y, z = _to_car_frame(vxw, vyw, vz_world[i], cy, sy, math.cos(st[S.ST_PITCH]),
+                                    math.sin(st[S.ST_PITCH]), math.cos(st[S.ST_ROLL]), math.sin(st[S.ST_ROLL]))
+            out[i, 0], out[i, 1], out[i, 2] = x, y, z
+            j = 3
+        if include_acceleration:
+            out[i, j], out[i, j + 1], out[i, j + 2] = st[S.ST_AX], st[S.ST_AY], st[S.ST_AZ]
+            j += 3
+        out[i, j], out[i, j + 1], out[i, j + 2] = st[S.ST_ROLL_RATE], st[S.ST_PITCH_RATE], st[S.ST_R]
+        out[i, j + 3], out[i, j + 4], out[i, j + 5] = st[S.ST_STEER], st[S.ST_THROTTLE], st[S.ST_BRAKE]
+        out[i, j + 6], out[i, j + 7], out[i, j + 8] = steer_hist[i, 0], steer_hist[i, 1], steer_hist[i, 2]
+        out[i, j + 9] = steer_hist[i, 0] - steer_hist[i, 1]
+        out[i, j + 10] = steer_hist[i, 1] - steer_hist[i, 2]
 
 
 def build_proprio(state: np.ndarray, vz_world: np.ndarray, steer_hist: np.ndarray,
@@ -100,16 +111,7 @@ def build_proprio(state: np.ndarray, vz_world: np.ndarray, steer_hist: np.ndarra
 
     steer_hist: (N, 3) road-wheel angles of this step and the two before (rad).
     """
-    n = state.shape[0]
-    parts = []
-    if include_velocity:
-        vel = np.empty((n, 3))
-        car_frame_velocity(state, vz_world, vel)
-        parts.append(vel)
-    if include_acceleration:
-        parts.append(state[:, [S.ST_AX, S.ST_AY, S.ST_AZ]])
-    parts.append(state[:, [S.ST_ROLL_RATE, S.ST_PITCH_RATE, S.ST_R]])
-    parts.append(state[:, [S.ST_STEER, S.ST_THROTTLE, S.ST_BRAKE]])
-    parts.append(steer_hist)
-    parts.append(np.stack([steer_hist[:, 0] - steer_hist[:, 1], steer_hist[:, 1] - steer_hist[:, 2]], axis=1))
-    return np.concatenate(parts, axis=1).astype(np.float32)
+    width = 11 + 3 * include_velocity + 3 * include_acceleration
+    out = np.empty((state.shape[0], width), dtype=np.float32)
+    proprio_kernel(state, vz_world, steer_hist, include_velocity, include_acceleration, out)
+    return out
