@@ -217,9 +217,14 @@ def _timing(st, s_old, s_new, dt, length, sectors, speed):
 
 
 @njit(cache=True, inline="always")
-def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp, dt, abs_on, tcs_on):
+def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp, lat_slip, dt, abs_on, tcs_on):
     """New wheel speed: drive torque and tyre reaction (semi-implicit, secant stiffness), brakes,
-    then the ABS and traction-control limits."""
+    then the ABS and traction-control limits.
+
+    lat_slip is the wheel's normalised lateral slip (tan(alpha) / tan(peak angle)); traction
+    control keeps the combined slip at or under the peak, so a wheel already sliding sideways gets
+    no more drive slip (as stability-aware traction control does), instead of the longitudinal
+    peak alone, which would leave a cornering tyre no lateral grip."""
     c = radius * k_sec / denom
     new_w = (inertia * omega / dt + t_drive + c * vl) / (inertia / dt + c * radius)
     dw = t_brake * dt / inertia
@@ -235,7 +240,8 @@ def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp,
         if new_w < w_min:
             new_w = min(before, w_min)
     if tcs_on and t_drive > 0.0:
-        w_max = (vl + TCS_SLIP_FRACTION * kp * denom) / radius
+        room = 1.0 - lat_slip * lat_slip
+        w_max = (vl + TCS_SLIP_FRACTION * kp * math.sqrt(room if room > 0.0 else 0.0) * denom) / radius
         if new_w > w_max:
             new_w = max(w_max, min(omega, new_w))
     if new_w > MAX_WHEEL_SPEED:
@@ -247,7 +253,7 @@ def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp,
 
 @njit(cache=True)
 def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyre_f, tyre_r,
-             geom, ds, length, surf, sectors, k_secant):
+             geom, ds, length, surf, sectors, k_secant, lat_slips):
     m = cp[P_MASS]
     a, b, h = cp[P_A], cp[P_B], cp[P_H]
     wb = a + b
@@ -370,6 +376,7 @@ def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyr
         if slip > slip_max:
             slip_max = slip
         k_secant[k] = k_sec
+        lat_slips[k] = tan_alpha / tyre[T_AP]
 
     # ---- chassis ----
     drag = q * cp[P_CDA] * (1.0 if vx >= 0.0 else -1.0)
@@ -377,8 +384,13 @@ def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyr
     fy_tot = fby + f_grav_y
     ax = fx_tot / m
     ay = fy_tot / m
-    st[ST_VX] = vx + dt * (ax + r * vy)
-    st[ST_VY] = vy + dt * (ay - r * vx)
+    # the body frame turns with the car: rotate the velocity exactly (explicit Euler on the
+    # r x v terms would add energy to a spinning car), then add the accelerations
+    vx1 = vx + dt * ax
+    vy1 = vy + dt * ay
+    crd, srd = math.cos(r * dt), math.sin(r * dt)
+    st[ST_VX] = crd * vx1 + srd * vy1
+    st[ST_VY] = -srd * vx1 + crd * vy1
     st[ST_R] = r + dt * mz / cp[P_IZ]
     st[ST_YAW] = yaw + dt * st[ST_R]
     # wheels after the chassis, against the new contact-patch speeds: a wheel solved against the
@@ -400,7 +412,8 @@ def _substep(st, steer, throttle, brake, dt, cp, curve_rpm, curve_nm, gears, tyr
         bias = cp[P_BRAKE_BIAS] if front else 1.0 - cp[P_BRAKE_BIAS]
         t_brake = 0.5 * brake * cp[P_BRAKE_F] * bias * radius
         kp = (tyre_f if front else tyre_r)[T_KP]
-        st[ST_W_FL + k] = _wheel_speed(omega, vl, denom, k_secant[k], t_drive, t_brake, inertia, radius, kp, dt,
+        st[ST_W_FL + k] = _wheel_speed(omega, vl, denom, k_secant[k], t_drive, t_brake, inertia, radius, kp,
+                                       lat_slips[k], dt,
                                        brake > 0.0 and cp[P_ABS] > 0.5, driven and cp[P_TCS] > 0.5)
     c2, s2 = math.cos(st[ST_YAW]), math.sin(st[ST_YAW])
     st[ST_X] += dt * (st[ST_VX] * c2 - st[ST_VY] * s2)
@@ -463,6 +476,7 @@ def step_cars(state, steer_target, throttle, brake, frames, substeps, cp, curve_
     total = frames * substeps
     lock = cp[P_LOCK]
     k_secant = np.empty(4)
+    lat_slips = np.empty(4)
     for i in range(n):
         st = state[i]
         target = min(max(steer_target[i], -lock), lock)
@@ -475,5 +489,5 @@ def step_cars(state, steer_target, throttle, brake, frames, substeps, cp, curve_
                 steer = start + (target - start) * j / total
                 st[ST_STEER] = steer
                 _substep(st, steer, throttle[i], brake[i], dt, cp, curve_rpm, curve_nm, gears, tyre_f, tyre_r,
-                         geom, ds, length, surf, sectors, k_secant)
+                         geom, ds, length, surf, sectors, k_secant, lat_slips)
             _update_pose(st, geom, ds, length, 1.0 / FRAME_HZ)
