@@ -1,0 +1,50 @@
+"""Plot evaluation curves over wall-clock time from run folders (their history.json).
+
+    python benchmarks/plot_training.py runs/monza_privileged runs/monza_vision -o benchmarks/monza_training.png
+        [--builtin-ai S] [--reference S]
+
+Top: the best valid flying lap of each epoch's evaluation (s); bottom: the evaluation's progress (m).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+")
+    p.add_argument("-o", "--out", default="benchmarks/training.png")
+    p.add_argument("--builtin-ai", type=float, default=None, help="built-in AI best lap (s), drawn as a line")
+    p.add_argument("--reference", type=float, default=None, help="reference lap (s), drawn as a line")
+    a = p.parse_args()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for run in a.runs:
+        with open(os.path.join(run, "history.json")) as f:
+            hist = json.load(f)["history"]
+        label = os.path.basename(os.path.normpath(run))
+        t = [h["wall_s"] / 60 for h in hist]
+        laps = [h.get("eval_best_valid_lap_s") for h in hist]
+        ax1.plot([x for x, y in zip(t, laps) if y is not None], [y for y in laps if y is not None], "o-", label=label)
+        ax2.plot(t, [h.get("eval_progress_m", 0) for h in hist], "o-", label=label)
+    for v, name, style in ((a.builtin_ai, "built-in AI", "--"), (a.reference, "reference lap", ":")):
+        if v is not None:
+            ax1.axhline(v, color="k", linestyle=style, label=name)
+    ax1.set_ylabel("best valid flying lap (s)")
+    ax2.set_ylabel("evaluation progress (m)")
+    ax2.set_xlabel("wall-clock time (min)")
+    ax1.legend()
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=120)
+    print(a.out)
+
+
+if __name__ == "__main__":
+    main()

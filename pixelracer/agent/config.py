@@ -1,0 +1,84 @@
+"""Agent configuration: the variant, the network preset and QR-SAC's hyperparameters.
+
+`AgentConfig.from_preset(preset, variant)` gives the paper's hyperparameters for `paper` (the
+appendix table 'Training hyperparameters') and CPU-sized ones for `compact` (docs/agent.md).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+VARIANTS = ("vision", "symmetric", "privileged")
+PRESETS = ("paper", "compact")
+DISTRIBUTIONS = ("truncated", "tanh")
+
+
+def check_choice(kind: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"unknown {kind} {value!r}; allowed: {', '.join(allowed)}")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Everything that defines an agent (networks + learner), independent of the task.
+
+    The defaults are the paper's (preset `paper`, variant `vision`). Fields the paper does not give
+    (Polyak rate, Huber threshold, the bounds of the policy's scale) are marked 'ours'.
+    """
+
+    variant: str = "vision"            # vision | symmetric | privileged
+    preset: str = "paper"              # paper | compact (network sizes)
+    distribution: str = "truncated"    # truncated (the paper's bounded Gaussian on [-1, 1]) | tanh
+    batch_size: int = 512
+    actor_lr: float = 2.5e-5
+    critic_lr: float = 2.5e-5
+    critic_grad_clip: float = 10.0     # global norm over both critics' gradients
+    actor_grad_clip: float = 0.0       # 0: none (the paper clips only the critic)
+    gamma: float = 0.9896
+    n_step: int = 7
+    n_quantiles: int = 32
+    alpha: float = 0.01                # fixed SAC entropy temperature
+    tau: float = 0.005                 # ours: Polyak rate of the target critics
+    huber_kappa: float = 1.0           # ours: quantile Huber threshold (QR-DQN's 1)
+    std_min: float = 0.02              # ours: the policy's scale lies in [std_min, std_max]
+    std_max: float = 2.0
+    reward_scale: float = 1.0          # rewards are multiplied by this in the learner (1: the env's reward)
+    value_scale: float = 1.0           # ours: the critics' last layer is multiplied by this (returns in
+                                       # metres reach hundreds; a larger scale lets few Adam steps reach them)
+
+    def __post_init__(self):
+        check_choice("agent variant", self.variant, VARIANTS)
+        check_choice("preset", self.preset, PRESETS)
+        check_choice("distribution", self.distribution, DISTRIBUTIONS)
+        if self.batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must lie in (0, 1], got {self.gamma}")
+        if self.n_step < 1 or self.n_quantiles < 1:
+            raise ValueError("n_step and n_quantiles must be >= 1")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"tau must lie in (0, 1], got {self.tau}")
+        if not 0.0 < self.std_min < self.std_max:
+            raise ValueError("need 0 < std_min < std_max")
+        for name in ("actor_lr", "critic_lr"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0")
+
+    @classmethod
+    def from_preset(cls, preset: str = "paper", variant: str = "vision", **overrides) -> "AgentConfig":
+        """The preset's defaults, with `overrides` (None values are ignored)."""
+        check_choice("preset", preset, PRESETS)
+        base: dict = {"preset": preset, "variant": variant}
+        if preset == "compact":
+            # Far fewer gradient steps fit in a CPU budget than the paper's 24M, so the compact preset
+            # learns faster per step (docs/agent.md, 'Hyperparameters').
+            base.update(batch_size=256, actor_lr=3e-4, critic_lr=3e-4, tau=0.005, value_scale=10.0,
+                        std_min=0.1)
+        base.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**base)
+
+    def replace(self, **changes) -> "AgentConfig":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)

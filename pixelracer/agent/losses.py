@@ -1,0 +1,94 @@
+"""QR-SAC's pieces, one function each (unit-tested on known values in tests/test_agent_losses.py).
+
+Notation: B samples, N quantiles, n-step horizon n, discount gamma.
+
+- `midpoint_taus(N)`: the quantile fractions tau_i = (2 i + 1) / (2 N), i = 0..N-1.
+- `quantile_huber_loss(pred, target, taus, kappa)`: QR-DQN's loss. For every pair (i, j) of a
+  predicted quantile theta_i and a target sample T_j, u = T_j - theta_i and
+  rho(u) = |tau_i - 1{u < 0}| * L_kappa(u) / kappa with the Huber loss
+  L_kappa(u) = u^2 / 2 if |u| <= kappa else kappa (|u| - kappa / 2). The loss sums over i,
+  averages over j and over the batch.
+- `n_step_returns(rewards, terminated, truncated, gamma)`: from a window of n rewards starting at
+  the sampled step, R = sum_{k < m} gamma^k r_k where m <= n stops at the first step that ends the
+  episode, the bootstrap discount gamma^m (0 when that step was a termination: a time-limit
+  truncation bootstraps), and m itself (the bootstrap observation is the one m steps later).
+- `select_lower_mean(z1, z2)`: per sample, the quantiles of the twin critic whose mean is lower.
+- `critic_target(returns, discount, next_quantiles, next_log_prob, alpha)`:
+  R + discount * (Z(s', a') - alpha * log pi(a'|s')), a' drawn from the current policy.
+- `entropy_term(log_prob, alpha)`: alpha * log pi (the actor loss's entropy part, per sample).
+- `actor_loss(log_prob, q, alpha)`: mean(alpha * log pi(a|s) - Q(s, a)), Q the lower of the twin
+  critics' quantile means.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+
+def midpoint_taus(n: int, device=None, dtype=torch.float32) -> torch.Tensor:
+    """(N,) quantile mid-point fractions (2 i + 1) / (2 N)."""
+    return (2 * torch.arange(n, device=device, dtype=dtype) + 1) / (2 * n)
+
+
+def huber(u: torch.Tensor, kappa: float = 1.0) -> torch.Tensor:
+    a = u.abs()
+    return torch.where(a <= kappa, 0.5 * u * u, kappa * (a - 0.5 * kappa))
+
+
+def quantile_huber_loss(pred: torch.Tensor, target: torch.Tensor, taus: torch.Tensor, kappa: float = 1.0,
+                        weights: torch.Tensor | None = None) -> torch.Tensor:
+    """pred (B, N) quantiles, target (B, M) samples (no gradient through it), taus (N,) -> scalar."""
+    target = target.detach()
+    u = target[:, None, :] - pred[:, :, None]                      # (B, N, M)
+    weight = (taus[None, :, None] - (u < 0).to(pred.dtype)).abs()
+    rho = weight * huber(u, kappa) / kappa
+    per_sample = rho.mean(dim=2).sum(dim=1)                         # sum over i, mean over j
+    if weights is not None:
+        per_sample = per_sample * weights
+    return per_sample.mean()
+
+
+def n_step_returns(rewards, terminated, truncated, gamma: float):
+    """(B, n) numpy rewards and end flags of the n steps from the sampled one -> (R, discount, m).
+
+    R and the bootstrap discount as float32, m (steps included, 1..n) as int64. Computed in numpy
+    on the replay side, where the windows are gathered.
+    """
+    rewards = np.asarray(rewards, dtype=np.float64)
+    term = np.asarray(terminated, dtype=bool)
+    done = term | np.asarray(truncated, dtype=bool)
+    b, n = rewards.shape
+    # alive[k]: step k is still inside the episode (no end among steps 0..k-1)
+    ended_before = np.zeros((b, n), dtype=bool)
+    ended_before[:, 1:] = np.cumsum(done[:, :-1], axis=1) > 0
+    alive = ~ended_before
+    powers = gamma ** np.arange(n)
+    R = (rewards * powers * alive).sum(axis=1)
+    m = alive.sum(axis=1)                                            # steps included
+    last = m - 1
+    ended_by_term = term[np.arange(b), last] & alive[np.arange(b), last]
+    disc = np.where(ended_by_term, 0.0, gamma ** m)
+    return R.astype(np.float32), disc.astype(np.float32), m.astype(np.int64)
+
+
+def select_lower_mean(z1: torch.Tensor, z2: torch.Tensor) -> torch.Tensor:
+    """(B, N) x 2 -> (B, N): per sample, the critic whose quantile mean is lower (ties: z1)."""
+    pick2 = z2.mean(dim=1, keepdim=True) < z1.mean(dim=1, keepdim=True)
+    return torch.where(pick2, z2, z1)
+
+
+def critic_target(returns: torch.Tensor, discount: torch.Tensor, next_quantiles: torch.Tensor,
+                  next_log_prob: torch.Tensor, alpha: float) -> torch.Tensor:
+    """(B,), (B,), (B, N), (B,) -> (B, N) soft n-step distributional target (no gradient)."""
+    soft = next_quantiles - alpha * next_log_prob[:, None]
+    return (returns[:, None] + discount[:, None] * soft).detach()
+
+
+def entropy_term(log_prob: torch.Tensor, alpha: float) -> torch.Tensor:
+    """Per-sample alpha * log pi(a|s): minimising it maximises alpha * entropy."""
+    return alpha * log_prob
+
+
+def actor_loss(log_prob: torch.Tensor, q: torch.Tensor, alpha: float) -> torch.Tensor:
+    """mean(alpha * log pi(a|s) - Q(s, a)) over the batch."""
+    return (entropy_term(log_prob, alpha) - q).mean()

@@ -1,0 +1,203 @@
+"""The QR-SAC learner: twin quantile critics with Polyak targets, a fixed entropy temperature.
+
+One `update(batch)` is one gradient step of the critics and then of the actor:
+
+1. target: a' ~ pi(.|s') from the current policy at the n-step bootstrap observation; the target
+   critics' quantiles at (s', a'), per sample from the critic with the lower quantile mean;
+   T = R + gamma^m (Z - alpha log pi(a'|s')) (zero discount after a termination).
+2. critics: the quantile Huber loss of each critic's 32 mid-point quantiles against T; Adam; the
+   gradients of both critics clipped together to a global norm (10).
+3. actor: a ~ pi(.|s) reparameterised; loss mean(alpha log pi(a|s) - min_k mean_i Z_k,i(s, a)); Adam.
+4. targets: theta' <- (1 - tau) theta' + tau theta.
+
+The learner's side of the collection interface is `add(chunk)` (into the replay) and
+`policy_weights()` (CPU tensors of the actor for collectors, `Policy.load_weights`).
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+from torch import nn
+
+from . import losses as L
+from .config import AgentConfig
+from .distributions import sample_with_log_prob
+from .networks import Actor, QuantileCritic, count_parameters, needed_keys
+
+
+def to_tensors(obs: dict[str, np.ndarray], device) -> dict[str, torch.Tensor]:
+    """numpy observations -> tensors (images stay uint8 until the encoder)."""
+    return {k: torch.as_tensor(np.ascontiguousarray(v), device=device) for k, v in obs.items()}
+
+
+def build_actor(cfg: AgentConfig, obs_shapes, proprio_names=None) -> Actor:
+    return Actor(cfg.variant, cfg.preset, obs_shapes, proprio_names, cfg.distribution, cfg.std_min, cfg.std_max)
+
+
+class Policy:
+    """The acting side: an actor on CPU (or any device) that maps observation batches to actions.
+
+    `act(obs, deterministic)`: obs is a dict of (B, ...) numpy arrays; returns (B, 2) float32.
+    Deterministic actions are the distribution's location (the Gaussian mean; evaluation).
+    """
+
+    def __init__(self, cfg: AgentConfig, obs_shapes, proprio_names=None, device: str = "cpu", seed: int | None = None):
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.actor = build_actor(cfg, obs_shapes, proprio_names).to(self.device)
+        self.actor.eval()
+        self.keys = tuple(self.actor.inputs.keys)
+        self.generator = torch.Generator(device=self.device)
+        if seed is not None:
+            self.generator.manual_seed(seed)
+
+    def load_weights(self, weights: dict[str, torch.Tensor]) -> None:
+        self.actor.load_state_dict(weights)
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
+        t = to_tensors({k: obs[k] for k in self.keys}, self.device)
+        dist = self.actor(t)
+        a = dist.mode if deterministic else dist.sample(self.generator)
+        return a.cpu().numpy().astype(np.float32)
+
+    def driver(self, deterministic: bool = True):
+        """A single-observation callable obs -> action (the flying-lap protocol's driver)."""
+        def drive(obs: dict[str, np.ndarray]) -> np.ndarray:
+            return self.act({k: np.asarray(obs[k])[None] for k in self.keys}, deterministic)[0]
+        return drive
+
+
+def _polyak(target: nn.Module, source: nn.Module, tau: float) -> None:
+    with torch.no_grad():
+        tp = list(target.parameters())
+        sp = list(source.parameters())
+        torch._foreach_mul_(tp, 1.0 - tau)
+        torch._foreach_add_(tp, sp, alpha=tau)
+
+
+class QRSAC:
+    """The learner. obs_shapes: {key: shape} of the env's observation; proprio_names: the env's."""
+
+    def __init__(self, cfg: AgentConfig, obs_shapes: dict[str, tuple[int, ...]], proprio_names=None,
+                 device: str = "cpu", seed: int | None = None):
+        if seed is not None:
+            torch.manual_seed(seed)
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.obs_shapes = {k: tuple(v) for k, v in obs_shapes.items()}
+        self.proprio_names = list(proprio_names) if proprio_names is not None else None
+        self.keys = needed_keys(cfg.variant)
+        self.actor = build_actor(cfg, self.obs_shapes, self.proprio_names).to(self.device)
+        self.critics = nn.ModuleList([QuantileCritic(cfg.variant, cfg.preset, self.obs_shapes, self.proprio_names,
+                                                     cfg.n_quantiles, cfg.value_scale) for _ in range(2)]).to(self.device)
+        self.target_critics = copy.deepcopy(self.critics)
+        for p in self.target_critics.parameters():
+            p.requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr)
+        self.taus = L.midpoint_taus(cfg.n_quantiles, device=self.device)
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(0 if seed is None else seed)
+        self.grad_steps = 0
+
+    # ---- sizes ----
+    def parameter_counts(self) -> dict[str, int]:
+        return {"actor": count_parameters(self.actor), "critic": count_parameters(self.critics[0]),
+                "total_trained": count_parameters(self.actor) + count_parameters(self.critics)}
+
+    # ---- the collection interface ----
+    def policy_weights(self) -> dict[str, torch.Tensor]:
+        """The actor's weights as CPU tensors (for `Policy.load_weights` on a collector)."""
+        return {k: v.detach().to("cpu", copy=True) for k, v in self.actor.state_dict().items()}
+
+    def make_policy(self, device: str = "cpu", seed: int | None = None) -> Policy:
+        pol = Policy(self.cfg, self.obs_shapes, self.proprio_names, device, seed)
+        pol.load_weights(self.policy_weights())
+        return pol
+
+    # ---- learning ----
+    def _batch_to_device(self, batch: dict):
+        dev = self.device
+        obs = to_tensors(batch["obs"], dev)
+        nxt = to_tensors(batch["next_obs"], dev)
+        a = torch.as_tensor(batch["action"], device=dev, dtype=torch.float32)
+        R = torch.as_tensor(batch["returns"], device=dev, dtype=torch.float32) * self.cfg.reward_scale
+        disc = torch.as_tensor(batch["discount"], device=dev, dtype=torch.float32)
+        return obs, a, R, disc, nxt
+
+    def update(self, batch: dict) -> dict[str, float]:
+        """One gradient step on a replay batch; returns scalar metrics."""
+        cfg = self.cfg
+        obs, a, R, disc, nxt = self._batch_to_device(batch)
+        # 1. target
+        with torch.no_grad():
+            next_a, next_logp = sample_with_log_prob(self.actor(nxt), self.generator)
+            z1t, z2t = (c(nxt, next_a) for c in self.target_critics)
+            target = L.critic_target(R, disc, L.select_lower_mean(z1t, z2t), next_logp, cfg.alpha)
+        # 2. critics
+        z1, z2 = (c(obs, a) for c in self.critics)
+        critic_loss = (L.quantile_huber_loss(z1, target, self.taus, cfg.huber_kappa)
+                       + L.quantile_huber_loss(z2, target, self.taus, cfg.huber_kappa))
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        critic_gn = nn.utils.clip_grad_norm_(self.critics.parameters(), cfg.critic_grad_clip)
+        self.critic_opt.step()
+        # 3. actor (critic parameters frozen for this pass)
+        for p in self.critics.parameters():
+            p.requires_grad_(False)
+        dist = self.actor(obs)
+        new_a, logp = sample_with_log_prob(dist, self.generator)
+        q = torch.minimum(*(c(obs, new_a).mean(dim=1) for c in self.critics))
+        actor_loss = L.actor_loss(logp, q, cfg.alpha)
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        if cfg.actor_grad_clip > 0:
+            actor_gn = nn.utils.clip_grad_norm_(self.actor.parameters(), cfg.actor_grad_clip)
+        else:
+            actor_gn = torch.sqrt(sum((p.grad.detach() ** 2).sum() for p in self.actor.parameters() if p.grad is not None))
+        self.actor_opt.step()
+        for p in self.critics.parameters():
+            p.requires_grad_(True)
+        # 4. targets
+        _polyak(self.target_critics, self.critics, cfg.tau)
+        self.grad_steps += 1
+        with torch.no_grad():
+            spread = (z1[:, -1] - z1[:, 0]).mean()
+            return {
+                "critic_loss": float(critic_loss), "actor_loss": float(actor_loss),
+                "q_mean": float(z1.mean()), "target_mean": float(target.mean()),
+                "quantile_spread": float(spread), "log_prob": float(logp.mean()),
+                "entropy_estimate": float(-logp.mean()),
+                "policy_scale": float(dist.scale.mean()), "critic_grad_norm": float(critic_gn),
+                "actor_grad_norm": float(actor_gn),
+            }
+
+    # ---- checkpoints ----
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critics": self.critics.state_dict(),
+                "target_critics": self.target_critics.state_dict(), "actor_opt": self.actor_opt.state_dict(),
+                "critic_opt": self.critic_opt.state_dict(), "grad_steps": self.grad_steps,
+                "generator": self.generator.get_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critics.load_state_dict(state["critics"])
+        self.target_critics.load_state_dict(state["target_critics"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.grad_steps = int(state["grad_steps"])
+        if "generator" in state:
+            try:
+                self.generator.set_state(state["generator"].cpu() if hasattr(state["generator"], "cpu") else state["generator"])
+            except RuntimeError:
+                pass  # a checkpoint from another device kind: keep this generator
+
+
+def critic_input_width(cfg: AgentConfig, obs_shapes) -> int:
+    """Width of the critic's first layer input (course 531 + proprio 17 + action 2 = 550 for vision)."""
+    c = QuantileCritic(cfg.variant, cfg.preset, obs_shapes, None, cfg.n_quantiles)
+    return c.head[0].in_features
+

@@ -1,0 +1,76 @@
+"""`pixelracer eval`: flying laps of a trained policy, against the built-in AI and the reference lap.
+
+    pixelracer eval --checkpoint runs/x/last.pt --laps 10 [--json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("eval", help="evaluate a checkpoint with flying laps", description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True, help="a checkpoint written by `pixelracer train` (last.pt)")
+    p.add_argument("--laps", type=int, default=10, help="flying laps (default 10)")
+    p.add_argument("--max-lap-s", type=float, default=300.0, help="a lap longer than this ends the run (s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, seed: int = 0) -> dict:
+    from ..env import EnvConfig
+    from ..env.reward import RewardConfig
+    from ..train.checkpoint import policy_from_checkpoint
+    from ..train.evaluate import compare, flying_laps, reference_times
+    if laps < 1:
+        raise ValueError(f"--laps must be >= 1, got {laps}")
+    policy, ck = policy_from_checkpoint(path)
+    env_d = dict(ck["env_config"])
+    reward = env_d.pop("reward", None)
+    if isinstance(reward, dict):
+        env_d["reward"] = RewardConfig(**reward)
+    if isinstance(env_d.get("latency_frames"), list):
+        env_d["latency_frames"] = tuple(env_d["latency_frames"])
+    env_cfg = EnvConfig(**env_d)
+    res = flying_laps(env_cfg, policy.driver(deterministic=True), laps, max_lap_s, seed=seed)
+    ref = reference_times(env_cfg.scenario if not any(env_d.get(k) for k in ("track", "car", "tyre", "condition"))
+                          else None)
+    state = ck.get("train_state", {})
+    return {
+        "checkpoint": path, "agent": ck["agent_config"]["variant"], "preset": ck["agent_config"]["preset"],
+        "task": {"scenario": env_cfg.scenario, **env_cfg.resolved()},
+        "trained": {k: state.get(k) for k in ("epoch", "env_steps", "grad_steps", "wall_s")},
+        "laps_requested": laps, "lap_times_s": res["lap_times"], "valid": res["valid"],
+        "laps_completed": res["laps_completed"], "valid_laps": res["valid_laps"],
+        "best_valid_lap_s": res["best_valid_lap_s"], "mean_valid_lap_s": res["mean_valid_lap_s"],
+        "std_valid_lap_s": res["std_valid_lap_s"], "progress_m": res.get("progress_m"),
+        "stop_reason": res.get("stop_reason"), "protocol": res.get("protocol"),
+        "reference": ref, **compare(res, ref),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    out = evaluate_checkpoint(args.checkpoint, args.laps, args.max_lap_s, args.seed)
+    if args.json:
+        print(json.dumps(out, indent=2, default=str))
+        return 0
+    print(f"{out['agent']} / {out['preset']} on {out['task']}")
+    print(f"laps: {out['laps_completed']} of {out['laps_requested']} completed, {out['valid_laps']} valid "
+          f"(stopped: {out['stop_reason']}; progress {out['progress_m'] or 0:.0f} m)")
+    for i, (t, v) in enumerate(zip(out["lap_times_s"], out["valid"]), 1):
+        print(f"  lap {i:2d}: {t:8.3f} s {'valid' if v else 'INVALID'}")
+    if out["best_valid_lap_s"] is not None:
+        print(f"best valid lap {out['best_valid_lap_s']:.3f} s; mean {out['mean_valid_lap_s']:.3f} "
+              f"+- {out['std_valid_lap_s']:.3f} s")
+    ref = out["reference"]
+    if ref.get("available"):
+        for k, label in (("builtin_ai_best_lap_s", "built-in AI best lap"), ("reference_lap_s", "reference lap")):
+            if k in ref:
+                gap = out.get("gap_to_builtin_ai_s" if k.startswith("builtin") else "gap_to_reference_s")
+                print(f"{label}: {ref[k]:.3f} s" + (f" (gap {gap:+.3f} s)" if gap is not None else ""))
+    else:
+        print(f"comparison: {ref.get('note')}")
+    print(f"protocol: {out['protocol']}")
+    return 0

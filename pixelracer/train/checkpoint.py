@@ -1,0 +1,51 @@
+"""Atomic checkpoints: written to a temporary file in the run folder, then `os.replace`d.
+
+A checkpoint (`last.pt`) holds the learner (networks, targets, optimisers), the counters, the
+resolved config and what a policy needs on its own (agent config, observation shapes, proprio
+names), so `pixelracer eval` needs nothing else.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import torch
+
+
+def atomic_torch_save(obj, path: str) -> None:
+    tmp = f"{path}.tmp.{os.getpid()}"
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_json(obj, path: str) -> None:
+    tmp = f"{path}.tmp.{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(obj, f, indent=2, default=str)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str, map_location="cpu") -> dict:
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no checkpoint at {path!r}")
+    try:
+        ck = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file
+        raise ValueError(f"{path!r} is not a readable pixelracer checkpoint: {exc}") from exc
+    if not isinstance(ck, dict) or "learner" not in ck or "agent_config" not in ck:
+        raise ValueError(f"{path!r} is not a pixelracer checkpoint")
+    return ck
+
+
+def policy_from_checkpoint(path: str, device: str = "cpu"):
+    """(Policy, checkpoint dict): the trained actor ready to drive."""
+    from ..agent import AgentConfig, Policy
+    ck = load_checkpoint(path)
+    cfg = AgentConfig(**ck["agent_config"])
+    pol = Policy(cfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"), device)
+    pol.load_weights(ck["learner"]["actor"])
+    return pol, ck

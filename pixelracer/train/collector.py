@@ -1,0 +1,89 @@
+"""Collection: a vector env and a policy copy that turn weights into chunks of transitions.
+
+This is the collection side of the narrow interface between collection and learning:
+
+    collector = Collector(env, policy, stream_offset=0)
+    collector.set_weights(learner.policy_weights())      # weights in (CPU tensors)
+    chunk = collector.collect(steps)                       # a TransitionChunk out (plain numpy)
+    learner_replay.add_chunk(chunk)
+
+Nothing else passes between them, so a Ray rollout worker can hold a `Collector` and ship its chunks
+(picklable numpy) to the learner process; `stream_offset` gives each worker's cars their own replay
+streams.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..agent.replay import TransitionChunk
+
+
+class Collector:
+    """Steps `env` (a RacingVectorEnv) with `policy` (pixelracer.agent.Policy) or random actions."""
+
+    def __init__(self, env, policy, keys: tuple[str, ...], stream_offset: int = 0, seed: int | None = None):
+        self.env, self.policy, self.keys = env, policy, tuple(keys)
+        self.n = env.num_envs
+        self.stream_ids = np.arange(stream_offset, stream_offset + self.n)
+        self.rng = np.random.default_rng(seed)
+        self._seed = seed
+        self.obs = None
+        self.fresh = True
+        self.ep_return = np.zeros(self.n)
+        self.ep_len = np.zeros(self.n, dtype=np.int64)
+        self.env_steps = 0
+
+    def set_weights(self, weights) -> None:
+        self.policy.load_weights(weights)
+
+    def _reset(self) -> None:
+        obs, _ = self.env.reset(seed=self._seed)
+        self.obs = {k: obs[k] for k in self.keys}
+        self.fresh = True
+        self.ep_return[:] = 0.0
+        self.ep_len[:] = 0
+
+    def collect(self, steps: int, random_actions: bool = False) -> TransitionChunk:
+        """`steps` steps of every car (steps * num_envs transitions)."""
+        if self.obs is None:
+            self._reset()
+        T, E = int(steps), self.n
+        obs_buf = {k: np.empty((T, E, *self.obs[k].shape[1:]), dtype=self.obs[k].dtype) for k in self.keys}
+        act = np.empty((T, E, 2), dtype=np.float32)
+        rew = np.empty((T, E), dtype=np.float32)
+        term = np.empty((T, E), dtype=bool)
+        trunc = np.empty((T, E), dtype=bool)
+        finals: dict[str, list] = {k: [] for k in self.keys}
+        final_index: list[tuple[int, int]] = []
+        ep_returns, ep_lengths = [], []
+        for t in range(T):
+            for k in self.keys:
+                obs_buf[k][t] = self.obs[k]
+            if random_actions:
+                a = self.rng.uniform(-1.0, 1.0, (E, 2)).astype(np.float32)
+            else:
+                a = self.policy.act(self.obs, deterministic=False)
+            nobs, r, te, tr, info = self.env.step(a)
+            act[t], rew[t], term[t], trunc[t] = a, r, te, tr
+            self.ep_return += r
+            self.ep_len += 1
+            done = np.nonzero(te | tr)[0]
+            for e in done:
+                fo = info["final_obs"][e]
+                for k in self.keys:
+                    finals[k].append(fo[k])
+                final_index.append((t, int(e)))
+                ep_returns.append(float(self.ep_return[e]))
+                ep_lengths.append(int(self.ep_len[e]))
+                self.ep_return[e] = 0.0
+                self.ep_len[e] = 0
+            self.obs = {k: nobs[k] for k in self.keys}
+        self.env_steps += T * E
+        final_obs = {k: (np.stack(v) if v else np.empty((0, *obs_buf[k].shape[2:]), dtype=obs_buf[k].dtype))
+                     for k, v in finals.items()}
+        chunk = TransitionChunk(obs=obs_buf, action=act, reward=rew, terminated=term, truncated=trunc,
+                                final_obs=final_obs, final_index=np.array(final_index, dtype=np.int64).reshape(-1, 2),
+                                stream_ids=self.stream_ids.copy(), fresh=self.fresh,
+                                episode_returns=ep_returns, episode_lengths=ep_lengths)
+        self.fresh = False
+        return chunk

@@ -1,0 +1,165 @@
+"""Training configuration: one frozen dataclass; the `pixelracer train` options are derived from it.
+
+Every field is an option (`--field-name`); `help` comes from the field's metadata. The resolved
+config (with the agent's hyperparameters filled in) is saved as `config.json` in the run folder.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+from dataclasses import dataclass, field, fields
+
+from ..agent.config import DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
+
+
+def _f(default, help: str, **kw):
+    return field(default=default, metadata={"help": help, **kw})
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    # task
+    scenario: str | None = _f("monza", "scenario (monza, tokyo, spa); track/car/tyre/condition override it")
+    track: str | None = _f(None, "track instead of the scenario's")
+    car: str | None = _f(None, "car instead of the scenario's")
+    tyre: str | None = _f(None, "tyre compound instead of the scenario's")
+    condition: str | None = _f(None, "visual condition instead of the scenario's")
+    # agent
+    agent: str = _f("vision", "agent variant: vision | symmetric | privileged", choices=VARIANTS)
+    preset: str = _f("compact", "network preset: paper | compact", choices=PRESETS)
+    distribution: str = _f("truncated", "policy distribution: truncated (paper) | tanh", choices=DISTRIBUTIONS)
+    batch_size: int | None = _f(None, "batch size (default: the preset's, 512 paper / 256 compact)")
+    actor_lr: float | None = _f(None, "actor learning rate (default: the preset's)")
+    critic_lr: float | None = _f(None, "critic learning rate (default: the preset's)")
+    std_min: float | None = _f(None, "lower bound of the policy's scale (default: the preset's)")
+    # schedule
+    hours: float = _f(0.0, "wall-clock budget in hours (0: none)")
+    epochs: int = _f(0, "stop after this many epochs (0: none)")
+    grad_steps_per_epoch: int | None = _f(None, "gradient steps per epoch (default 6000 paper / 1000 compact)")
+    utd: float = _f(0.25, "update-to-data ratio: gradient steps per environment step")
+    num_envs: int = _f(16, "cars collecting in the vector env")
+    chunk_steps: int = _f(8, "steps per car in each collected chunk (weights are synced between chunks)")
+    warmup_steps: int = _f(5000, "environment steps of uniform random actions before learning")
+    # replay
+    replay_gb: float = _f(2.0, "replay memory budget in GB (sets the capacity)")
+    replay_capacity: int = _f(0, "replay capacity in transitions (0: from --replay-gb)")
+    save_replay: bool = _f(False, "also save the replay buffer at checkpoints (resume without a refill)")
+    # evaluation
+    eval_laps: int = _f(2, "flying laps evaluated at the end of each epoch (0: none)")
+    eval_max_lap_s: float = _f(300.0, "a lap longer than this ends an evaluation (s)")
+    # machinery
+    device: str = _f("cpu", "learner device: cpu | cuda | cuda:N")
+    threads: int = _f(0, "torch threads (0: the cores available)")
+    seed: int = _f(0, "random seed")
+    image: bool | None = _f(None, "observe images (default: only when the agent needs them)")
+    out: str = _f("runs/run", "run folder (config.json, last.pt, TensorBoard logs)")
+    resume: bool = _f(False, "continue the run in --out from its last.pt")
+    log_every: int = _f(100, "gradient steps between TensorBoard points")
+    progress: bool = _f(True, "show a progress bar")
+    # distributed training on Ray (docs/distributed.md)
+    workers: int = _f(0, "Ray rollout workers, each with --num-envs cars (0: the single-process loop)")
+    ray_address: str | None = _f(None, "join this Ray cluster (auto, or HOST:PORT) instead of starting a local Ray")
+    sync: bool = _f(False, "synchronous distributed mode: collect a chunk from every worker, then learn (debugging)")
+    publish_every: int = _f(32, "gradient steps between weight publications to the rollout workers")
+    eval_workers: int = _f(1, "Ray evaluation workers running the epoch-end flying laps (0: in the learner)")
+    worker_cpus: float = _f(1.0, "CPUs Ray reserves for each rollout or evaluation worker")
+
+    def __post_init__(self):
+        check_choice("agent variant", self.agent, VARIANTS)
+        check_choice("preset", self.preset, PRESETS)
+        check_choice("distribution", self.distribution, DISTRIBUTIONS)
+        if self.hours < 0 or self.epochs < 0:
+            raise ValueError("hours and epochs must be >= 0")
+        if self.utd <= 0:
+            raise ValueError(f"utd must be > 0, got {self.utd}")
+        if self.num_envs < 1 or self.chunk_steps < 1:
+            raise ValueError("num_envs and chunk_steps must be >= 1")
+        if self.grad_steps_per_epoch is not None and self.grad_steps_per_epoch < 1:
+            raise ValueError("grad_steps_per_epoch must be >= 1")
+        if self.image is False and self.agent in ("vision", "symmetric"):
+            raise ValueError(f"the {self.agent} agent needs images; drop --no-image or use --agent privileged")
+        if self.workers < 0 or self.eval_workers < 0 or self.publish_every < 1 or self.worker_cpus < 0:
+            raise ValueError("workers and eval_workers must be >= 0, publish_every >= 1, worker_cpus >= 0")
+        if self.workers == 0 and (self.ray_address or self.sync):
+            raise ValueError("--ray-address and --sync need --workers N (N >= 1)")
+        if not (self.device == "cpu" or self.device.startswith("cuda")):
+            raise ValueError(f"device must be cpu, cuda or cuda:N, got {self.device!r}")
+
+    # ---- resolution ----
+    @property
+    def epoch_steps(self) -> int:
+        if self.grad_steps_per_epoch is not None:
+            return self.grad_steps_per_epoch
+        return 6000 if self.preset == "paper" else 1000
+
+    @property
+    def uses_image(self) -> bool:
+        return self.agent != "privileged" if self.image is None else bool(self.image)
+
+    def agent_config(self) -> AgentConfig:
+        return AgentConfig.from_preset(self.preset, self.agent, distribution=self.distribution,
+                                       batch_size=self.batch_size, actor_lr=self.actor_lr, critic_lr=self.critic_lr,
+                                       std_min=self.std_min)
+
+    def env_config(self):
+        from ..env import EnvConfig
+        return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
+                         condition=self.condition, image=self.uses_image)
+
+    def torch_threads(self) -> int:
+        if self.threads > 0:
+            return self.threads
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def resolved(self) -> dict:
+        """The config with everything derived filled in (what config.json holds)."""
+        d = self.to_dict()
+        d["grad_steps_per_epoch"] = self.epoch_steps
+        d["image"] = self.uses_image
+        d["agent_config"] = self.agent_config().to_dict()
+        d["env_config"] = self.env_config().to_dict()
+        return d
+
+    def replace(self, **changes) -> "TrainConfig":
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+# ---- the command line, derived from the dataclass ----
+def _type_of(f) -> type:
+    t = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    for name, typ in (("bool", bool), ("int", int), ("float", float), ("str", str)):
+        if t.startswith(name):
+            return typ
+    return str
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """One option per TrainConfig field (bools as --x / --no-x); defaults stay None (= the dataclass's)."""
+    for f in fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        help_ = f.metadata.get("help", "")
+        typ = _type_of(f)
+        if typ is bool:
+            p.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_)
+        else:
+            kw = {"choices": f.metadata["choices"]} if "choices" in f.metadata else {}
+            p.add_argument(flag, dest=f.name, type=typ, default=None, metavar=f.name.upper(),
+                           help=f"{help_} (default: {f.default})", **kw)
+
+
+def from_args(args: argparse.Namespace) -> TrainConfig:
+    given = {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}
+    return TrainConfig(**given)
+
+
+def given_options(args: argparse.Namespace) -> dict:
+    return {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}

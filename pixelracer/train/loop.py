@@ -1,0 +1,243 @@
+"""The single-process training loop (the default; docs/training.md).
+
+    collect a chunk (num_envs x chunk_steps transitions) with the current policy -> replay
+    -> utd x chunk gradient steps of the learner -> new weights to the collector -> ...
+
+An epoch is `grad_steps_per_epoch` gradient steps; at its end: flying-lap evaluation of the
+deterministic policy, TensorBoard points, and an atomic checkpoint (`last.pt`). Ctrl-C also writes
+a checkpoint. `--resume` restores the learner, the counters and the epoch history (and the replay
+when it was saved with --save-replay; otherwise the replay refills with the current policy).
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+import torch
+
+from ..agent import QRSAC, Policy, SequenceReplay, capacity_for_budget, check_fits, needed_keys
+from ..agent.replay import obs_specs_from_space
+from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
+from .collector import Collector
+from .config import TrainConfig
+from .evaluate import flying_laps
+
+
+class _Writer:
+    """TensorBoard when installed, else nothing."""
+
+    def __init__(self, logdir: str):
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+            self.w = SummaryWriter(logdir)
+        except Exception:  # noqa: BLE001 - tensorboard missing: keep training
+            self.w = None
+
+    def scalar(self, tag, value, step):
+        if self.w is not None and value is not None and math.isfinite(float(value)):
+            self.w.add_scalar(tag, float(value), step)
+
+    def flush(self):
+        if self.w is not None:
+            self.w.flush()
+
+    def close(self):
+        if self.w is not None:
+            self.w.close()
+
+
+def _progress(total_s: float | None, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=int(total_s) if total_s else None, unit="s", desc="training", dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt}s [{elapsed}<{remaining}] {postfix}" if total_s else None,
+                file=sys.stderr)
+
+
+def prepare_run_folder(cfg: TrainConfig) -> str:
+    out = cfg.out
+    last = os.path.join(out, "last.pt")
+    if cfg.resume:
+        if not os.path.isfile(last):
+            raise FileNotFoundError(f"--resume: no checkpoint {last!r} to resume from")
+    elif os.path.exists(out) and os.listdir(out):
+        raise FileExistsError(f"run folder {out!r} exists; pass --resume to continue it or choose another --out")
+    os.makedirs(out, exist_ok=True)
+    return last
+
+
+def train(cfg: TrainConfig) -> dict:
+    """Run training as configured; returns a summary (also in the run folder's summary.json)."""
+    if cfg.workers > 0:                  # distributed on Ray (docs/distributed.md)
+        from .distributed import train_distributed
+        return train_distributed(cfg)
+    last_path = prepare_run_folder(cfg)
+    torch.set_num_threads(cfg.torch_threads())
+    if cfg.device.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError("--device cuda: no CUDA device is available to torch (a CPU build, or no GPU)")
+    agent_cfg = cfg.agent_config()
+    env_cfg = cfg.env_config()
+    from ..env import RacingVectorEnv
+    env = RacingVectorEnv(cfg.num_envs, env_cfg)
+    space = env.single_observation_space
+    keys = needed_keys(agent_cfg.variant)
+    specs = obs_specs_from_space(space, keys)
+    capacity = cfg.replay_capacity or capacity_for_budget(cfg.replay_gb, specs)
+    check_fits(capacity, specs)                      # before anything big is allocated
+    obs_shapes = {k: tuple(space[k].shape) for k in space.spaces}
+    proprio_names = list(env.proprio_names)
+    learner = QRSAC(agent_cfg, obs_shapes, proprio_names, device=cfg.device, seed=cfg.seed)
+    replay = SequenceReplay(cfg.num_envs, specs, capacity, agent_cfg.n_step, agent_cfg.gamma, seed=cfg.seed,
+                            check_memory=False)
+    policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
+    collector = Collector(env, policy, keys, seed=cfg.seed)
+
+    state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
+    if cfg.resume:
+        ck = load_checkpoint(last_path, map_location=cfg.device)
+        learner.load_state_dict(ck["learner"])
+        state.update(ck["train_state"])
+        rp = os.path.join(cfg.out, "replay.npz")
+        if os.path.isfile(rp):
+            replay.load(rp)
+    collector.set_weights(learner.policy_weights())
+    resolved = cfg.resolved()
+    resolved["replay"] = {"capacity": replay.capacity, "gb": replay.nbytes() / 1e9, "streams": replay.S}
+    resolved["parameters"] = learner.parameter_counts()
+    atomic_json(resolved, os.path.join(cfg.out, "config.json"))
+    writer = _Writer(os.path.join(cfg.out, "tb"))
+
+    def checkpoint(reason: str) -> None:
+        payload = {"learner": learner.state_dict(), "train_state": state, "config": resolved,
+                   "agent_config": agent_cfg.to_dict(), "obs_shapes": obs_shapes, "proprio_names": proprio_names,
+                   "env_config": env_cfg.to_dict(), "reason": reason}
+        atomic_torch_save(payload, last_path)
+        if cfg.save_replay:
+            replay.save(os.path.join(cfg.out, "replay.npz"))
+        atomic_json({k: v for k, v in state.items()}, os.path.join(cfg.out, "history.json"))
+
+    budget_s = cfg.hours * 3600.0 if cfg.hours > 0 else None
+    start_wall = time.perf_counter() - state["wall_s"]
+    bar = _progress(budget_s, cfg.progress)
+    chunk_transitions = cfg.num_envs * cfg.chunk_steps
+    grad_debt = 0.0
+    metrics_acc: dict[str, list[float]] = {}
+    t_window, env_window, grad_window = time.perf_counter(), state["env_steps"], state["grad_steps"]
+    epoch_grad = state["grad_steps"] - state["epoch"] * cfg.epoch_steps
+    interrupted = False
+    old_handler = signal.getsignal(signal.SIGINT)
+
+    def done() -> bool:
+        if cfg.epochs and state["epoch"] >= cfg.epochs:
+            return True
+        return budget_s is not None and time.perf_counter() - start_wall >= budget_s
+
+    try:
+        while not done():
+            warm = state["env_steps"] < cfg.warmup_steps
+            chunk = collector.collect(cfg.chunk_steps, random_actions=warm)
+            replay.add_chunk(chunk)
+            state["env_steps"] += chunk.num_steps
+            for ret, ln in zip(chunk.episode_returns, chunk.episode_lengths):
+                writer.scalar("collect/episode_return", ret, state["env_steps"])
+                writer.scalar("collect/episode_length", ln, state["env_steps"])
+            if warm or len(replay) < agent_cfg.batch_size:
+                continue
+            grad_debt += cfg.utd * chunk_transitions
+            while grad_debt >= 1.0:
+                grad_debt -= 1.0
+                m = learner.update(replay.sample(agent_cfg.batch_size))
+                state["grad_steps"] += 1
+                epoch_grad += 1
+                for k, v in m.items():
+                    metrics_acc.setdefault(k, []).append(v)
+                if state["grad_steps"] % cfg.log_every == 0:
+                    now = time.perf_counter()
+                    dt = max(now - t_window, 1e-9)
+                    for k, v in metrics_acc.items():
+                        writer.scalar(f"learner/{k}", float(np.mean(v)), state["grad_steps"])
+                    writer.scalar("speed/env_steps_per_s", (state["env_steps"] - env_window) / dt, state["grad_steps"])
+                    writer.scalar("speed/grad_steps_per_s", (state["grad_steps"] - grad_window) / dt, state["grad_steps"])
+                    writer.scalar("collect/env_steps", state["env_steps"], state["grad_steps"])
+                    metrics_acc = {}
+                    t_window, env_window, grad_window = now, state["env_steps"], state["grad_steps"]
+                if epoch_grad >= cfg.epoch_steps:
+                    break
+            collector.set_weights(learner.policy_weights())
+            if bar is not None:
+                bar.n = int(time.perf_counter() - start_wall) if budget_s else state["grad_steps"]
+                bar.set_postfix(epoch=state["epoch"], env=state["env_steps"], grad=state["grad_steps"], refresh=False)
+                bar.refresh()
+            if epoch_grad >= cfg.epoch_steps:
+                epoch_grad = 0
+                state["epoch"] += 1
+                state["wall_s"] = time.perf_counter() - start_wall
+                entry = end_of_epoch(cfg, env_cfg, learner, state, writer)
+                state["history"].append(entry)
+                checkpoint("epoch")
+                if bar is not None:
+                    bar.write(_epoch_line(entry))
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGINT, old_handler)
+        state["wall_s"] = time.perf_counter() - start_wall
+        # on Ctrl-C, ignore a second one until the checkpoint is written
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            checkpoint("interrupted" if interrupted else "end")
+        finally:
+            signal.signal(signal.SIGINT, old_handler)
+            writer.close()
+            if bar is not None:
+                bar.close()
+    summary = {"interrupted": interrupted, "epochs": state["epoch"], "env_steps": state["env_steps"],
+               "grad_steps": state["grad_steps"], "wall_s": state["wall_s"], "checkpoint": last_path,
+               "last_eval": state["history"][-1] if state["history"] else None}
+    atomic_json(summary, os.path.join(cfg.out, "summary.json"))
+    return summary
+
+
+def end_of_epoch(cfg: TrainConfig, env_cfg, learner: QRSAC, state: dict, writer: _Writer) -> dict:
+    entry = {"epoch": state["epoch"], "env_steps": state["env_steps"], "grad_steps": state["grad_steps"],
+             "wall_s": round(state["wall_s"], 1)}
+    if cfg.eval_laps > 0:
+        t0 = time.perf_counter()
+        pol = learner.make_policy("cpu")
+        res = flying_laps(env_cfg, pol.driver(deterministic=True), cfg.eval_laps, cfg.eval_max_lap_s)
+        entry.update({"eval_return": res.get("return"), "eval_progress_m": res.get("progress_m"),
+                      "eval_laps_completed": res["laps_completed"], "eval_valid_laps": res["valid_laps"],
+                      "eval_lap_times": res["lap_times"], "eval_valid": res["valid"],
+                      "eval_best_valid_lap_s": res["best_valid_lap_s"], "eval_stop": res.get("stop_reason"),
+                      "eval_seconds": round(time.perf_counter() - t0, 1)})
+        step = state["env_steps"]
+        writer.scalar("eval/return", res.get("return"), step)
+        writer.scalar("eval/progress_m", res.get("progress_m"), step)
+        writer.scalar("eval/laps_completed", res["laps_completed"], step)
+        writer.scalar("eval/valid_laps", res["valid_laps"], step)
+        if res["lap_times"]:
+            writer.scalar("eval/lap_time_s", min(res["lap_times"]), step)
+        if res["best_valid_lap_s"] is not None:
+            writer.scalar("eval/best_valid_lap_s", res["best_valid_lap_s"], step)
+            writer.scalar("eval/best_valid_lap_s_vs_wall", res["best_valid_lap_s"], int(state["wall_s"]))
+        writer.scalar("eval/progress_m_vs_wall", res.get("progress_m"), int(state["wall_s"]))
+    writer.flush()
+    return entry
+
+
+def _epoch_line(e: dict) -> str:
+    s = f"epoch {e['epoch']}: env {e['env_steps']:,} grad {e['grad_steps']:,} wall {e['wall_s']:.0f}s"
+    if e.get("eval_return") is not None and e.get("eval_progress_m") is not None:
+        best = e["eval_best_valid_lap_s"]
+        s += (f" | eval return {e['eval_return']:.1f} progress {e['eval_progress_m']:.0f} m laps "
+              f"{e['eval_laps_completed']} valid {e['eval_valid_laps']}"
+              + (f" best {best:.3f}s" if best is not None else ""))
+    return s

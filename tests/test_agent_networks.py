@@ -1,0 +1,122 @@
+"""Network shapes per preset and variant; the paper preset matches the appendix table."""
+import numpy as np
+import pytest
+import torch
+
+from pixelracer.agent import QRSAC, AgentConfig, Policy
+from pixelracer.agent.networks import Actor, ImageEncoder, QuantileCritic, count_parameters, needed_keys
+
+SHAPES = {"image": (64, 64, 3), "proprio": (17,), "course": (531,)}
+
+
+def _obs(b=3, keys=("image", "proprio", "course")):
+    g = torch.Generator().manual_seed(0)
+    o = {"image": torch.randint(0, 256, (b, 64, 64, 3), dtype=torch.uint8, generator=g),
+         "proprio": torch.randn(b, 17, generator=g), "course": torch.randn(b, 531, generator=g) * 20}
+    return {k: o[k] for k in keys}
+
+
+def test_paper_preset_is_the_table():
+    enc = ImageEncoder((64, 64, 3), (64, 128, 256, 512), 4, (2, 2, 2, 2), 128)
+    x = torch.zeros(1, 3, 64, 64)
+    sides = []
+    for layer in enc.convs:
+        x = layer(x)
+        if isinstance(layer, torch.nn.Conv2d):
+            sides.append(tuple(x.shape[1:]))
+            assert layer.kernel_size == (4, 4) and layer.stride == (2, 2)
+    assert sides == [(64, 32, 32), (128, 16, 16), (256, 8, 8), (512, 4, 4)]
+    actor = Actor("vision", "paper", SHAPES)
+    lin = [m for m in actor.head if isinstance(m, torch.nn.Linear)]
+    assert [(m.in_features, m.out_features) for m in lin] == [(145, 2048), (2048, 2048), (2048, 2048), (2048, 2048), (2048, 4)]
+    assert actor.inputs.encoder.fc[1].out_features == 128
+    critic = QuantileCritic("vision", "paper", SHAPES, n_quantiles=32)
+    lin = [m for m in critic.head if isinstance(m, torch.nn.Linear)]
+    # course 531 + proprio 17 + action 2 (docs/agent.md: the table lists the course part)
+    assert [(m.in_features, m.out_features) for m in lin] == [(550, 2048), (2048, 2048), (2048, 2048), (2048, 2048), (2048, 32)]
+    assert all(isinstance(m, torch.nn.ReLU) for m in critic.head[1:-1:2])
+
+
+@pytest.mark.parametrize("variant", ["vision", "symmetric", "privileged"])
+@pytest.mark.parametrize("preset", ["compact", "paper"])
+def test_shapes_per_preset_and_variant(variant, preset):
+    actor = Actor(variant, preset, SHAPES)
+    critic = QuantileCritic(variant, preset, SHAPES, n_quantiles=32)
+    obs = _obs()
+    d = actor(obs)
+    a = d.rsample()
+    assert a.shape == (3, 2) and float(a.detach().abs().max()) <= 1.0
+    assert actor.raw(obs).shape == (3, 4)
+    assert critic(obs, a).shape == (3, 32)
+    assert (actor.inputs.encoder is not None) == (variant != "privileged")
+    assert (critic.inputs.encoder is not None) == (variant == "symmetric")
+    assert ("course" in critic.inputs.keys) == (variant != "symmetric")
+
+
+def test_compact_is_much_smaller():
+    for v in ("vision", "privileged"):
+        paper = count_parameters(Actor(v, "paper", SHAPES)) + count_parameters(QuantileCritic(v, "paper", SHAPES))
+        compact = count_parameters(Actor(v, "compact", SHAPES)) + count_parameters(QuantileCritic(v, "compact", SHAPES))
+        assert compact * 20 < paper
+
+
+def test_variants_read_only_their_inputs():
+    assert needed_keys("privileged") == ("proprio", "course")
+    assert needed_keys("symmetric") == ("image", "proprio")
+    assert needed_keys("vision") == ("image", "proprio", "course")
+    with pytest.raises(ValueError, match="missing \\['image'\\]"):
+        Actor("vision", "compact", {"proprio": (17,), "course": (531,)})
+    # the vision actor never looks at the course points
+    actor = Actor("vision", "compact", SHAPES)
+    o1, o2 = _obs(), _obs()
+    o2["course"] = o2["course"] * 0 + 1e3
+    assert torch.equal(actor.raw(o1), actor.raw(o2))
+
+
+def test_unknown_names_are_clear_errors():
+    with pytest.raises(ValueError, match="unknown agent variant 'pixels'"):
+        AgentConfig.from_preset("compact", "pixels")
+    with pytest.raises(ValueError, match="unknown preset 'huge'"):
+        AgentConfig.from_preset("huge", "vision")
+
+
+def test_paper_hyperparameters():
+    c = AgentConfig.from_preset("paper")
+    assert (c.batch_size, c.actor_lr, c.critic_lr, c.critic_grad_clip, c.gamma, c.n_step, c.n_quantiles, c.alpha) == \
+        (512, 2.5e-5, 2.5e-5, 10.0, 0.9896, 7, 32, 0.01)
+    assert c.distribution == "truncated"
+
+
+@pytest.mark.parametrize("variant", ["vision", "privileged", "symmetric"])
+def test_learner_update_and_policy(variant):
+    cfg = AgentConfig.from_preset("compact", variant, batch_size=8)
+    learner = QRSAC(cfg, SHAPES, seed=0)
+    rng = np.random.default_rng(0)
+    obs = {k: v.numpy() for k, v in _obs(8).items()}
+    batch = {"obs": obs, "next_obs": obs, "action": rng.uniform(-1, 1, (8, 2)).astype(np.float32),
+             "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}
+    before = [p.detach().clone() for p in learner.target_critics.parameters()]
+    m = learner.update(batch)
+    assert np.isfinite(m["critic_loss"]) and np.isfinite(m["actor_loss"]) and m["critic_grad_norm"] >= 0
+    after = list(learner.target_critics.parameters())
+    assert any(not torch.equal(a, b) for a, b in zip(before, after))   # Polyak moved the targets
+    pol = learner.make_policy()
+    a1 = pol.act(obs, deterministic=True)
+    a2 = pol.act(obs, deterministic=True)
+    assert a1.shape == (8, 2) and np.array_equal(a1, a2)
+    one = pol.driver()({k: v[0] for k, v in obs.items()})
+    assert one.shape == (2,)
+    assert isinstance(pol, Policy)
+
+
+def test_critic_gradients_are_clipped():
+    cfg = AgentConfig.from_preset("compact", "privileged", batch_size=16, critic_grad_clip=1e-3)
+    learner = QRSAC(cfg, SHAPES, seed=0)
+    obs = {k: v.numpy() for k, v in _obs(16, ("proprio", "course")).items()}
+    batch = {"obs": obs, "next_obs": obs, "action": np.zeros((16, 2), np.float32),
+             "returns": np.full(16, 1e4, np.float32), "discount": np.zeros(16, np.float32)}
+    m = learner.update(batch)
+    assert m["critic_grad_norm"] > 1e-3            # reported before clipping
+    # the gradients the critic optimiser stepped with: one global norm over both critics
+    total = torch.sqrt(sum((p.grad ** 2).sum() for p in learner.critics.parameters() if p.grad is not None))
+    assert float(total) <= 1e-3 * 1.0001

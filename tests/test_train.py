@@ -1,0 +1,106 @@
+"""Training machinery: config and CLI, checkpoints (round-trip, atomic, resume), eval, clear errors."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from pixelracer.cli import main
+from pixelracer.train import TrainConfig, policy_from_checkpoint, train
+from pixelracer.train.checkpoint import load_checkpoint
+
+OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
+TINY = dict(OVAL, agent="privileged", num_envs=4, chunk_steps=4, warmup_steps=64, grad_steps_per_epoch=12,
+            batch_size=16, replay_capacity=4000, eval_laps=1, eval_max_lap_s=5.0, threads=1, progress=False,
+            log_every=5)
+
+
+def test_config_defaults_and_errors():
+    c = TrainConfig()
+    assert c.agent == "vision" and c.preset == "compact" and c.epoch_steps == 1000
+    assert TrainConfig(preset="paper").epoch_steps == 6000
+    assert TrainConfig(preset="paper").agent_config().batch_size == 512
+    assert not TrainConfig(agent="privileged").uses_image and TrainConfig().uses_image
+    with pytest.raises(ValueError, match="unknown agent variant"):
+        TrainConfig(agent="pixels")
+    with pytest.raises(ValueError, match="needs images"):
+        TrainConfig(agent="vision", image=False)
+    r = TrainConfig(agent="privileged").resolved()
+    assert r["agent_config"]["n_step"] == 7 and r["env_config"]["image"] is False
+
+
+def test_checkpoint_round_trip_and_resume(tmp_path):
+    out = str(tmp_path / "run")
+    s1 = train(TrainConfig(**TINY, epochs=1, out=out))
+    assert s1["epochs"] == 1 and s1["grad_steps"] == 12 and not s1["interrupted"]
+    for f in ("config.json", "last.pt", "history.json", "summary.json"):
+        assert os.path.isfile(os.path.join(out, f))
+    assert not [f for f in os.listdir(out) if ".tmp" in f]           # atomic writes leave no temp files
+    cfgj = json.load(open(os.path.join(out, "config.json")))
+    assert cfgj["agent_config"]["variant"] == "privileged" and cfgj["replay"]["capacity"] == 4000
+    assert os.listdir(os.path.join(out, "tb"))                        # TensorBoard events
+    # round trip: the policy from the file acts exactly like the learner's actor
+    ck = load_checkpoint(os.path.join(out, "last.pt"))
+    pol, _ = policy_from_checkpoint(os.path.join(out, "last.pt"))
+    from pixelracer.agent import QRSAC, AgentConfig
+    learner = QRSAC(AgentConfig(**ck["agent_config"]), ck["obs_shapes"], ck["proprio_names"])
+    learner.load_state_dict(ck["learner"])
+    rng = np.random.default_rng(0)
+    obs = {"proprio": rng.normal(size=(5, 17)).astype(np.float32), "course": rng.normal(size=(5, 531)).astype(np.float32)}
+    assert np.array_equal(pol.act(obs, True), learner.make_policy().act(obs, True))
+    assert learner.grad_steps == 12
+    # an existing run folder without --resume is refused
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(TrainConfig(**TINY, epochs=1, out=out))
+    # resume continues the counters and the history
+    s2 = train(TrainConfig(**TINY, epochs=2, out=out, resume=True))
+    assert s2["epochs"] == 2 and s2["grad_steps"] == 24 and s2["env_steps"] > s1["env_steps"]
+    hist = json.load(open(os.path.join(out, "history.json")))["history"]
+    assert [h["epoch"] for h in hist] == [1, 2] and "eval_progress_m" in hist[0]
+
+
+def test_resume_restores_the_learner_exactly(tmp_path):
+    out = str(tmp_path / "run")
+    train(TrainConfig(**TINY, epochs=1, out=out))
+    ck1 = load_checkpoint(os.path.join(out, "last.pt"))
+    train(TrainConfig(**TINY, epochs=1, out=out, resume=True))      # already done: nothing more to train
+    ck2 = load_checkpoint(os.path.join(out, "last.pt"))
+    assert ck2["train_state"]["grad_steps"] == ck1["train_state"]["grad_steps"]
+    for k, v in ck1["learner"]["actor"].items():
+        assert np.array_equal(v.numpy(), ck2["learner"]["actor"][k].numpy())
+
+
+def test_cli_train_eval_and_errors(tmp_path, capsys):
+    out = str(tmp_path / "cli")
+    args = ["train", "--track", "oval", "--car", "alfa_romeo_4c", "--tyre", "sport_medium", "--condition", "day_clear",
+            "--agent", "privileged", "--num-envs", "4", "--chunk-steps", "4", "--warmup-steps", "64",
+            "--grad-steps-per-epoch", "8", "--batch-size", "16", "--replay-capacity", "4000", "--eval-laps", "1",
+            "--eval-max-lap-s", "5", "--threads", "1", "--no-progress", "--epochs", "1", "--out", out, "--json"]
+    # the dataclass's scenario default (monza) is overridden by the track/car/tyre/condition given
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["epochs"] == 1
+    assert main(args) == 2
+    assert "exists; pass --resume" in capsys.readouterr().err
+    assert main(["eval", "--checkpoint", os.path.join(out, "last.pt"), "--laps", "1", "--max-lap-s", "5", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["agent"] == "privileged" and ev["laps_requested"] == 1 and "reference" in ev
+    assert "valid_laps" in ev and "best_valid_lap_s" in ev and "protocol" in ev
+    assert main(["eval", "--checkpoint", str(tmp_path / "nothing.pt")]) == 2
+    assert "no checkpoint" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--agent", "pixels"])
+    assert "invalid choice: 'pixels'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--preset", "huge"])
+    assert "invalid choice: 'huge'" in capsys.readouterr().err
+
+
+def test_replay_budget_error_before_training(tmp_path, capsys):
+    rc = main(["train", "--track", "oval", "--car", "alfa_romeo_4c", "--tyre", "sport_medium", "--condition",
+               "day_clear", "--agent", "privileged", "--replay-capacity", "2000000000", "--out", str(tmp_path / "big"),
+               "--no-progress"])
+    assert rc == 2
+    assert "RAM is available" in capsys.readouterr().err
