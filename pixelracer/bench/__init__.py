@@ -4,5 +4,7 @@ Register a new benchmark by adding its module name to BENCHMARKS.
 """
 BENCHMARKS = {
     "sim": "pixelracer.bench.sim",
+    "render": "pixelracer.bench.render",
     "env": "pixelracer.bench.env",
+    "learner": "pixelracer.bench.learner",
 }

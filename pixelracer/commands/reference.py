@@ -1,0 +1,68 @@
+"""`pixelracer reference --scenario monza [--json] [--plot out.png] [--laps 4]`: the optimal-lap
+reference (racing line + speed profile) and the built-in AI's flying laps."""
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("reference", help="reference lap (racing line + speed profile) and the built-in AI's laps")
+    p.add_argument("--scenario", default="monza", help="scenario name (monza, tokyo, spa)")
+    p.add_argument("--track", help="override the scenario's track (name or .yaml/.csv path)")
+    p.add_argument("--car", help="override the scenario's car")
+    p.add_argument("--tyre", help="override the scenario's tyre compound")
+    p.add_argument("--laps", type=int, default=4, help="built-in AI flying laps (best of them is reported)")
+    p.add_argument("--speed-factor", type=float, default=None, help="built-in AI's share of the profile speed")
+    p.add_argument("--no-ai", action="store_true", help="only the reference lap")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="PNG", help="draw the racing line coloured by speed and the speed trace")
+    p.set_defaults(func=run)
+
+
+def collect(args: argparse.Namespace) -> tuple[dict, object]:
+    """The reference and the built-in AI's laps as plain data (and the Reference)."""
+    from ..reference import driver_config_for, run_builtin_ai, scenario_reference
+    if args.laps < 1:
+        raise ValueError(f"--laps must be >= 1, got {args.laps}")
+    ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
+    out = {"scenario": args.scenario, **ref.summary()}
+    if not args.no_ai:
+        overridden = any((args.track, args.car, args.tyre))
+        cfg = driver_config_for(None if overridden else args.scenario, args.speed_factor)
+        res = run_builtin_ai(ref, laps=args.laps, config=cfg)
+        best = res.best_lap
+        out.update({"builtin_ai_speed_factor": cfg.speed_factor,
+                    "builtin_ai_laps_s": [round(t, 3) for t in res.lap_times], "builtin_ai_valid_laps": res.valid,
+                    "builtin_ai_best_lap_s": None if best is None else round(best, 3),
+                    "builtin_ai_gap_s": None if best is None else round(best - ref.lap_time, 3),
+                    "builtin_ai_gap_pct": None if best is None else round(100 * (best / ref.lap_time - 1), 2),
+                    "builtin_ai_completed": res.completed})
+    return out, ref
+
+
+def run(args: argparse.Namespace) -> int:
+    data, ref = collect(args)
+    if args.plot:
+        from ..reference.plot import plot_reference
+        plot_reference(ref, args.plot)
+        data["plot"] = args.plot
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    print(f"{data['scenario']}: {data['track']} / {data['car']} / {data['tyre']}")
+    print(f"  track length        {data['track_length_m']:.1f} m (racing line {data['line_length_m']:.1f} m)")
+    print(f"  reference lap       {data['reference_lap_s']:.3f} s  (mean {data['mean_speed_kmh']} km/h, "
+          f"max {data['max_speed_kmh']} km/h)")
+    if "builtin_ai_laps_s" in data:
+        laps = ", ".join(f"{t:.3f}{'' if ok else ' (invalid)'}" for t, ok in
+                         zip(data["builtin_ai_laps_s"], data["builtin_ai_valid_laps"]))
+        print(f"  built-in AI laps    {laps or 'none completed'}")
+        if data["builtin_ai_best_lap_s"] is None:
+            print("  built-in AI best    no valid lap")
+        else:
+            print(f"  built-in AI best    {data['builtin_ai_best_lap_s']:.3f} s  (+{data['builtin_ai_gap_s']:.3f} s, "
+                  f"{data['builtin_ai_gap_pct']:+.2f} % on the reference)")
+    if args.plot:
+        print(f"  plot                {args.plot}")
+    return 0

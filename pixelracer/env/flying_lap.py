@@ -1,0 +1,216 @@
+"""The flying-lap protocol: how every lap time pixelracer reports is measured.
+
+The paper reports GT7 time-trial laps (best of several flying laps). Here:
+
+1. Start: the car is placed `run_up_m` metres before the start/finish line, at lateral offset
+   `start.offset` (the racing line's offset there, from `pixelracer.reference`), aligned with the
+   racing line (`start.heading_offset`) and rolling at `start.speed` (the reference speed profile
+   there), in the gear the simulator picks for that speed. Every driver gets the same start.
+2. The run-up to the line is the out-lap: it is not timed. Timing starts at the first forward
+   crossing of the line.
+3. Laps: the simulator's timing. A lap counts when the car crosses the line forward after a whole
+   lap of continuous progress since the previous crossing (cutting across the infield or
+   reversing over the line never counts). `laps` laps are driven back to back without a reset.
+4. Valid lap: no time with three or more tyres beyond the track limits (curbs count as inside),
+   as the simulator judges it, and, with `wall_invalidates` (the default), no wall contact at
+   any time during the lap. The simulator alone does not invalidate a lap for wall contact; GT7's
+   time trial penalises it, and a clean lap is what a reference should be, so the protocol does.
+   A control step in which the car touches a wall and crosses the line marks both laps.
+5. Time limit: each lap must be completed within `max_lap_s` (default: the track length at
+   10 m/s); a driver that stops or loses its way ends the run with fewer laps.
+6. Result: lap times, validity, sector times, per-lap off-course and wall-contact times; the
+   best lap is the fastest valid one.
+
+A driver is any callable `driver(obs, info) -> action` (the env's action: delta steering in
+units of 3 degrees, combined throttle/brake), or an obs-only policy wrapped with
+`policy_driver`. The env must not truncate before the protocol ends: build it with
+`flying_lap_config`.
+"""
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .config import EnvConfig
+
+Driver = Callable[[dict, dict], Any]
+STEP_SECONDS = 0.1
+
+
+@dataclass(frozen=True)
+class FlyingStart:
+    """Where the car starts: `run_up_m` before the line, offset (m, + left), speed (m/s), heading
+    offset (rad) relative to the centre line."""
+
+    run_up_m: float = 300.0
+    offset: float = 0.0
+    speed: float = 30.0
+    heading_offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class FlyingLapProtocol:
+    """The protocol's settings (see the module docstring)."""
+
+    laps: int = 4
+    start: FlyingStart = field(default_factory=FlyingStart)
+    wall_invalidates: bool = True
+    max_lap_s: float | None = None
+
+    def __post_init__(self):
+        if int(self.laps) < 1:
+            raise ValueError(f"laps must be >= 1, got {self.laps}")
+        if not self.start.run_up_m >= 0.0:
+            raise ValueError(f"run_up_m must be >= 0, got {self.start.run_up_m}")
+        if not (math.isfinite(self.start.speed) and self.start.speed >= 0.0):
+            raise ValueError(f"start speed must be finite and >= 0, got {self.start.speed}")
+        if self.max_lap_s is not None and not self.max_lap_s > 0:
+            raise ValueError(f"max_lap_s must be > 0, got {self.max_lap_s}")
+
+    def lap_limit(self, track_length: float) -> float:
+        """Seconds allowed per lap."""
+        return float(self.max_lap_s) if self.max_lap_s is not None else track_length / 10.0
+
+    def time_budget(self, track_length: float) -> float:
+        """Seconds the whole run may take: the run-up plus every lap at the lap limit."""
+        run_up = self.start.run_up_m / max(self.start.speed, 5.0) + 30.0
+        return run_up + self.laps * self.lap_limit(track_length)
+
+    def reset_options(self, track_length: float) -> dict:
+        """The env's deterministic reset options for the start."""
+        st = self.start
+        return {"s": (track_length - st.run_up_m) % track_length, "offset": st.offset, "speed": st.speed,
+                "heading_offset": st.heading_offset}
+
+
+@dataclass
+class FlyingLapResult:
+    """Laps of one run: times (s), validity, sectors, off-course and wall-contact times per lap."""
+
+    lap_times: list[float]
+    valid: list[bool]
+    sector_times: list[list[float]]
+    off_course_s: list[float]
+    wall_s: list[float]
+    completed: bool
+    elapsed_s: float
+    trace: dict[str, np.ndarray] | None = None
+
+    @property
+    def valid_laps(self) -> list[float]:
+        return [t for t, ok in zip(self.lap_times, self.valid) if ok]
+
+    @property
+    def best_lap(self) -> float | None:
+        """The fastest valid lap (s), or None without one."""
+        return min(self.valid_laps) if self.valid_laps else None
+
+    def to_dict(self) -> dict:
+        return {"lap_times_s": self.lap_times, "valid": self.valid, "sector_times_s": self.sector_times,
+                "off_course_s": self.off_course_s, "wall_s": self.wall_s, "completed": self.completed,
+                "best_lap_s": self.best_lap, "elapsed_s": self.elapsed_s}
+
+
+def flying_lap_config(config: EnvConfig, protocol: FlyingLapProtocol, track_length: float) -> EnvConfig:
+    """`config` with an episode long enough for the protocol and no early termination."""
+    return config.replace(episode_seconds=max(config.episode_seconds, protocol.time_budget(track_length)),
+                          early_termination=False)
+
+
+def policy_driver(policy: Callable[[dict], Any]) -> Driver:
+    """Wrap an obs-only policy (obs -> action) as a protocol driver."""
+    def drive(obs: dict, info: dict):
+        return policy(obs)
+    return drive
+
+
+def _as_driver(driver) -> Driver:
+    """Accept driver(obs, info) or policy(obs)."""
+    try:
+        params = [p for p in inspect.signature(driver).parameters.values()
+                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty]
+        varargs = any(p.kind == p.VAR_POSITIONAL for p in inspect.signature(driver).parameters.values())
+    except (TypeError, ValueError):
+        return driver
+    if len(params) == 1 and not varargs:
+        return policy_driver(driver)
+    return driver
+
+
+class _LapBook:
+    """Per-lap off-course and wall-contact accounting from the env's cumulative counters."""
+
+    def __init__(self, info: dict):
+        self.laps_seen = info["lap_count"]
+        self.timing = info["current_lap_time"] is not None
+        self.off = [0.0]
+        self.wall = [0.0]
+        self.prev_off, self.prev_wall = info["off_course_time"], info["wall_time"]
+
+    def update(self, info: dict) -> None:
+        d_off = info["off_course_time"] - self.prev_off
+        d_wall = info["wall_time"] - self.prev_wall
+        self.prev_off, self.prev_wall = info["off_course_time"], info["wall_time"]
+        self.off[-1] += d_off
+        self.wall[-1] += d_wall
+        new = info["lap_count"] - self.laps_seen
+        started = not self.timing and info["current_lap_time"] is not None
+        if started:  # the out-lap ended: its counts are not a lap's
+            self.off[-1], self.wall[-1] = 0.0, d_wall
+            self.timing = True
+            new = max(new, 0)
+        for _ in range(new):
+            self.off.append(0.0)
+            self.wall.append(d_wall)  # a contact in the crossing step marks both laps
+        self.laps_seen = info["lap_count"]
+
+
+def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, record: bool = False,
+                    on_step: Callable[[dict, dict], None] | None = None) -> FlyingLapResult:
+    """Drive `protocol.laps` flying laps with `driver` in `env` (a `RacingEnv`) and time them.
+
+    driver: `driver(obs, info) -> action` (or `policy(obs) -> action`); when it has a `reset(obs,
+    info)` method it is called after the env's reset. record: keep a per-step trace (time, s,
+    lateral offset, speed, x, y). on_step(obs, info): called after the reset and every step (for
+    video). The env's episode must be long enough (see `flying_lap_config`).
+    """
+    protocol = protocol or FlyingLapProtocol()
+    length = env.core.track.length
+    obs, info = env.reset(options=protocol.reset_options(length))
+    if hasattr(driver, "reset"):
+        driver.reset(obs, info)
+    drive = _as_driver(driver)
+    book = _LapBook(info)
+    trace: dict[str, list] = {k: [] for k in ("t", "s", "n", "speed", "x", "y", "lap")}
+    limit = protocol.lap_limit(length)
+    t, lap_clock, completed = 0.0, 0.0, False
+    if on_step:
+        on_step(obs, info)
+    while True:
+        obs, _, term, trunc, info = env.step(np.asarray(drive(obs, info), dtype=np.float64))
+        t += STEP_SECONDS
+        lap_clock = info["current_lap_time"] if info["current_lap_time"] is not None else t
+        book.update(info)
+        if record:
+            for k, v in (("t", t), ("s", info["s"]), ("n", info["lateral_offset"]), ("speed", info["speed"]),
+                         ("x", info["position"][0]), ("y", info["position"][1]), ("lap", info["lap_count"])):
+                trace[k].append(v)
+        if on_step:
+            on_step(obs, info)
+        if info["lap_count"] >= protocol.laps:
+            completed = True
+            break
+        if term or trunc or lap_clock > limit:
+            break
+    n = min(info["lap_count"], protocol.laps)
+    walls = book.wall[:n]
+    valid = [bool(v) and not (protocol.wall_invalidates and w > 0.0) for v, w in zip(info["lap_valid"][:n], walls)]
+    return FlyingLapResult(lap_times=[float(x) for x in info["lap_times"][:n]], valid=valid,
+                           sector_times=[[float(x) for x in s] for s in info["sector_times"][:n]],
+                           off_course_s=[float(x) for x in book.off[:n]], wall_s=[float(x) for x in walls],
+                           completed=completed, elapsed_s=t,
+                           trace={k: np.asarray(v) for k, v in trace.items()} if record else None)
