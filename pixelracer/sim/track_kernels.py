@@ -39,18 +39,23 @@ def wrap_ds(ds, length):
     return (ds + 0.5 * length) % length - 0.5 * length
 
 
-@njit(cache=True)
-def interp_col(geom, ds, length, s, col):
-    """Linear interpolation of one geometry column at arc length s (wraps around the lap)."""
-    n = geom.shape[0]
+@njit(cache=True, inline="always")
+def sample_index(n, ds, length, s):
+    """Rows (i, j) around arc length s and the fraction f of the way from i to j (wraps)."""
     u = wrap_s(s, length) / ds
     i = int(u)
     if i >= n:
         i = n - 1
-    f = u - i
     j = i + 1
     if j >= n:
         j = 0
+    return i, j, u - i
+
+
+@njit(cache=True)
+def interp_col(geom, ds, length, s, col):
+    """Linear interpolation of one geometry column at arc length s (wraps around the lap)."""
+    i, j, f = sample_index(geom.shape[0], ds, length, s)
     return geom[i, col] * (1.0 - f) + geom[j, col] * f
 
 
@@ -127,15 +132,7 @@ def locate(geom, ds, length, x, y, s_hint, window_m):
 @njit(cache=True, inline="always")
 def side_profile(geom, ds, length, s, lat):
     """(limit width, curb width, run-off surface code, wall offset, |lat|) on lat's side at s."""
-    n = geom.shape[0]
-    u = wrap_s(s, length) / ds
-    i = int(u)
-    if i >= n:
-        i = n - 1
-    f = u - i
-    j = i + 1
-    if j >= n:
-        j = 0
+    i, j, f = sample_index(geom.shape[0], ds, length, s)
     if lat >= 0.0:
         cw, cc, cr, cwall, d = WIDTH_L, CURB_L, RUNOFF_L, WALL_L, lat
     else:
