@@ -221,10 +221,10 @@ def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp,
     """New wheel speed: drive torque and tyre reaction (semi-implicit, secant stiffness), brakes,
     then the ABS and traction-control limits.
 
-    lat_slip is the wheel's normalised lateral slip (tan(alpha) / tan(peak angle)); traction
-    control keeps the combined slip at or under the peak, so a wheel already sliding sideways gets
-    no more drive slip (as stability-aware traction control does), instead of the longitudinal
-    peak alone, which would leave a cornering tyre no lateral grip."""
+    lat_slip is the wheel's normalised lateral slip (tan(alpha) / tan(peak angle)); ABS and traction
+    control both keep the combined slip under the peak, so a wheel already sliding sideways gets
+    no more brake or drive slip (as stability-aware ABS and traction control do), instead of the
+    longitudinal peak alone, which would leave a cornering tyre no lateral grip."""
     c = radius * k_sec / denom
     new_w = (inertia * omega / dt + t_drive + c * vl) / (inertia / dt + c * radius)
     dw = t_brake * dt / inertia
@@ -235,13 +235,14 @@ def _wheel_speed(omega, vl, denom, k_sec, t_drive, t_brake, inertia, radius, kp,
         new_w += dw
     else:
         new_w = 0.0
+    room = 1.0 - lat_slip * lat_slip
+    room = math.sqrt(room) if room > 0.0 else 0.0
     if abs_on and vl > 1.0:
-        w_min = vl * (1.0 - ABS_SLIP_FRACTION * kp) / radius
+        w_min = vl * (1.0 - ABS_SLIP_FRACTION * kp * room) / radius
         if new_w < w_min:
             new_w = min(before, w_min)
     if tcs_on and t_drive > 0.0:
-        room = 1.0 - lat_slip * lat_slip
-        w_max = (vl + TCS_SLIP_FRACTION * kp * math.sqrt(room if room > 0.0 else 0.0) * denom) / radius
+        w_max = (vl + TCS_SLIP_FRACTION * kp * room * denom) / radius
         if new_w > w_max:
             new_w = max(w_max, min(omega, new_w))
     if new_w > MAX_WHEEL_SPEED:
