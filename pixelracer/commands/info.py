@@ -30,8 +30,9 @@ def _conditions() -> list[dict]:
         from ..render import CONDITIONS
     except ImportError:  # the renderer layer is optional for the simulator alone
         return []
-    return [{"name": k, **({kk: vv for kk, vv in v.items() if isinstance(vv, (int, float, str))}
-                           if isinstance(v, dict) else {})} for k, v in CONDITIONS.items()]
+    return [{"name": name, "sun_elevation_deg": c.sun_elevation_deg, "sun_azimuth_deg": c.sun_azimuth_deg,
+             "clouds": c.clouds, "fog_m": c.fog_m, "headlights": c.headlights, "lamps": c.lamps}
+            for name, c in CONDITIONS.items()]
 
 
 def _table(rows: list[dict], cols: list[str]) -> str:
@@ -55,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     print(_table(data["tyres"], ["name", "full_name", "peak_mu", "peak_slip_ratio", "peak_slip_angle_deg"]))
     print("\nCONDITIONS")
     if data["conditions"]:
-        print(_table(data["conditions"], list(data["conditions"][0].keys())[:6]))
+        print(_table(data["conditions"], list(data["conditions"][0].keys())))
     else:
         print("(renderer not installed)")
     print("\nSCENARIOS")
