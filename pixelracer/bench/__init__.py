@@ -7,4 +7,5 @@ BENCHMARKS = {
     "render": "pixelracer.bench.render",
     "env": "pixelracer.bench.env",
     "learner": "pixelracer.bench.learner",
+    "distributed": "pixelracer.bench.distributed",
 }

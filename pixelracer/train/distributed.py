@@ -33,11 +33,13 @@ every actor killed, and the local Ray instance (when this run started it) shut d
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import math
 import os
 import signal
 import statistics
+import threading
 import time
 
 import numpy as np
@@ -59,6 +61,22 @@ EVAL_DRAIN_TIMEOUT_S = 900.0
 
 def _warn(msg: str) -> None:
     log.warning(msg)          # without logging configured, Python's last-resort handler prints it to stderr
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a Ctrl-C that arrives inside the block (a checkpoint being written) until it ends."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got = []
+    old = signal.signal(signal.SIGINT, lambda *a: got.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if got:
+        raise KeyboardInterrupt
 
 
 def init_ray(cfg: TrainConfig) -> bool:
@@ -229,6 +247,7 @@ class DistributedTrainer:
         st["env_steps"] += n
         self.run_env_steps += n
         self.win_collect_s += res["collect_s"]
+        self.total_collect_s += res["collect_s"]
         self.win_worker_steps += n
         for ret, ln in zip(chunk.episode_returns, chunk.episode_lengths):
             self.writer.scalar("collect/episode_return", ret, st["env_steps"])
@@ -303,7 +322,8 @@ class DistributedTrainer:
             else:
                 self._say(_epoch_line(entry))
             self.writer.flush()
-        self._checkpoint("epoch")
+        with _sigint_deferred():
+            self._checkpoint("epoch")
 
     def _request_eval(self, index: int, wref, version: int) -> None:
         busy = set(self.eval_inflight.values())
@@ -474,6 +494,7 @@ class DistributedTrainer:
         self.lags: collections.deque = collections.deque(maxlen=100_000)
         self.win_lags: list[int] = []
         self.win_collect_s, self.win_worker_steps = 0.0, 0
+        self.total_collect_s = 0.0
         self.metrics_acc: dict[str, list[float]] = {}
         self.grad_debt = 0.0
         self.publishes = 0
@@ -511,7 +532,8 @@ class DistributedTrainer:
             raise
         finally:
             signal.signal(signal.SIGINT, signal.SIG_IGN)    # a second Ctrl-C must not leave Ray behind
-            run_s = time.perf_counter() - getattr(self, "run_t0", time.perf_counter())
+            t_end = time.perf_counter()
+            run_s = t_end - getattr(self, "run_t0", t_end)
             try:
                 self.state["wall_s"] = time.perf_counter() - self.start_wall
                 self._checkpoint("interrupted" if interrupted else ("error" if failed else "end"))
@@ -533,7 +555,7 @@ class DistributedTrainer:
                         self.bar.close()
         st = self.state
         lags = list(self.lags)
-        learn_s = (time.perf_counter() - self.first_grad_t) if self.first_grad_t else 0.0
+        learn_s = (t_end - self.first_grad_t) if self.first_grad_t else 0.0
         summary = {"interrupted": interrupted, "epochs": st["epoch"], "env_steps": st["env_steps"],
                    "grad_steps": st["grad_steps"], "wall_s": st["wall_s"], "checkpoint": self.last_path,
                    "last_eval": st["history"][-1] if st["history"] else None,
@@ -544,6 +566,9 @@ class DistributedTrainer:
                    "env_steps_per_s": round(self.run_env_steps / run_s, 2) if run_s > 0 else None,
                    "grad_steps_per_s": round(self.run_grad_steps / run_s, 2) if run_s > 0 else None,
                    "learning_seconds": round(learn_s, 3),
+                   # one worker's own collection speed (steps / seconds inside collect): what a worker adds
+                   "worker_env_steps_per_s": (round(self.run_env_steps / self.total_collect_s, 1)
+                                              if self.total_collect_s > 0 else None),
                    "median_weight_lag": float(statistics.median(lags)) if lags else None,
                    "mean_weight_lag": round(float(np.mean(lags)), 3) if lags else None,
                    "max_weight_lag": int(max(lags)) if lags else None,

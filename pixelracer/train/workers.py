@@ -54,6 +54,9 @@ class RolloutWorker:
         keys = needed_keys(agent_config.variant)
         self.policy = Policy(agent_config, obs_shapes, list(self.env.proprio_names), "cpu", seed=seed + 1)
         self.collector = Collector(self.env, self.policy, keys, stream_offset=stream_offset, seed=seed)
+        # warm up here, not in the first chunk: the first reset (numba kernels, the first render) and a forward pass
+        self.collector._reset()
+        self.policy.act(self.collector.obs, deterministic=True)
         self.version = -1              # the policy version currently loaded (-1: none yet)
         self.weight_loads = 0
 
