@@ -45,6 +45,12 @@ class AgentConfig:
     reward_scale: float = 1.0          # rewards are multiplied by this in the learner (1: the env's reward)
     value_scale: float = 1.0           # ours: the critics' last layer is multiplied by this (returns in
                                        # metres reach hundreds; a larger scale lets few Adam steps reach them)
+    noise_rho: float = 0.0             # ours: collection's sampling noise is AR(1) across steps with this
+                                       # correlation (uniform marginals, so each action is still drawn from the
+                                       # policy; 0: independent draws)
+    pre_tanh_reg: float = 0.0          # ours: actor loss + pre_tanh_reg * mean(raw^2) over the actor's 4 outputs
+                                       # before their tanh (SAC's reference code: 1e-3 on mean and log-std);
+                                       # keeps Adam from driving them into saturation (docs/agent.md)
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
@@ -60,6 +66,10 @@ class AgentConfig:
             raise ValueError(f"tau must lie in (0, 1], got {self.tau}")
         if not 0.0 < self.std_min < self.std_max:
             raise ValueError("need 0 < std_min < std_max")
+        if not 0.0 <= self.noise_rho < 1.0:
+            raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
+        if self.pre_tanh_reg < 0:
+            raise ValueError(f"pre_tanh_reg must be >= 0, got {self.pre_tanh_reg}")
         for name in ("actor_lr", "critic_lr"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0")
@@ -73,7 +83,7 @@ class AgentConfig:
             # Far fewer gradient steps fit in a CPU budget than the paper's 24M, so the compact preset
             # learns faster per step (docs/agent.md, 'Hyperparameters').
             base.update(batch_size=256, actor_lr=3e-4, critic_lr=3e-4, tau=0.005, value_scale=10.0,
-                        std_min=0.1)
+                        std_min=0.1, pre_tanh_reg=1e-3)
         base.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**base)
 

@@ -39,15 +39,17 @@ class TruncatedNormal:
         self.Z = (self.Phi_b - self.Phi_a).clamp_min(_EPS)
         self.log_Z = torch.log(self.Z)
 
-    def rsample(self, generator: torch.Generator | None = None) -> torch.Tensor:
-        u = torch.rand(self.loc.shape, dtype=self.loc.dtype, device=self.loc.device, generator=generator)
+    def rsample(self, generator: torch.Generator | None = None, u: torch.Tensor | None = None) -> torch.Tensor:
+        """u: uniform(0, 1) noise of the loc's shape to use instead of fresh draws (correlated exploration)."""
+        if u is None:
+            u = torch.rand(self.loc.shape, dtype=self.loc.dtype, device=self.loc.device, generator=generator)
         p = (self.Phi_a + u * self.Z).clamp(_EPS, 1.0 - _EPS)
         x = self.loc + self.scale * _SQRT2 * torch.erfinv(2.0 * p - 1.0)
         return x.clamp(self.low, self.high)
 
-    def sample(self, generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(self, generator: torch.Generator | None = None, u: torch.Tensor | None = None) -> torch.Tensor:
         with torch.no_grad():
-            return self.rsample(generator)
+            return self.rsample(generator, u)
 
     def log_prob(self, x: torch.Tensor) -> torch.Tensor:
         z = (x - self.loc) / self.scale
@@ -75,8 +77,12 @@ class TanhNormal:
     def __init__(self, loc: torch.Tensor, scale: torch.Tensor):
         self.loc, self.scale = loc, scale
 
-    def rsample_with_log_prob(self, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        eps = torch.randn(self.loc.shape, dtype=self.loc.dtype, device=self.loc.device, generator=generator)
+    def rsample_with_log_prob(self, generator: torch.Generator | None = None,
+                              u: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        if u is None:
+            eps = torch.randn(self.loc.shape, dtype=self.loc.dtype, device=self.loc.device, generator=generator)
+        else:   # the standard normal quantile of the given uniform noise
+            eps = _SQRT2 * torch.erfinv(2.0 * u.clamp(_EPS, 1.0 - _EPS) - 1.0)
         pre = self.loc + self.scale * eps
         x = torch.tanh(pre)
         lp = -0.5 * eps * eps - _LOG_SQRT_2PI - torch.log(self.scale)
@@ -84,12 +90,12 @@ class TanhNormal:
         lp = lp - 2.0 * (math.log(2.0) - pre - torch.nn.functional.softplus(-2.0 * pre))
         return x, lp.sum(-1)
 
-    def rsample(self, generator: torch.Generator | None = None) -> torch.Tensor:
-        return self.rsample_with_log_prob(generator)[0]
+    def rsample(self, generator: torch.Generator | None = None, u: torch.Tensor | None = None) -> torch.Tensor:
+        return self.rsample_with_log_prob(generator, u)[0]
 
-    def sample(self, generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(self, generator: torch.Generator | None = None, u: torch.Tensor | None = None) -> torch.Tensor:
         with torch.no_grad():
-            return self.rsample(generator)
+            return self.rsample(generator, u)
 
     def log_prob(self, x: torch.Tensor) -> torch.Tensor:
         x = x.clamp(-1.0 + _EPS, 1.0 - _EPS)

@@ -23,7 +23,7 @@ from torch import nn
 
 from . import losses as L
 from .config import AgentConfig
-from .distributions import sample_with_log_prob
+from .distributions import head_to_distribution, sample_with_log_prob
 from .networks import Actor, QuantileCritic, count_parameters, needed_keys
 
 
@@ -57,10 +57,13 @@ class Policy:
         self.actor.load_state_dict(weights)
 
     @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
+    def act(self, obs: dict[str, np.ndarray], deterministic: bool = False, noise: np.ndarray | None = None) -> np.ndarray:
+        """noise: optional (B, 2) uniform(0, 1) values that drive the sample (the collector's temporally
+        correlated exploration noise); each action's marginal distribution is the policy's either way."""
         t = to_tensors({k: obs[k] for k in self.keys}, self.device)
         dist = self.actor(t)
-        a = dist.mode if deterministic else dist.sample(self.generator)
+        u = None if noise is None else torch.as_tensor(noise, dtype=torch.float32, device=self.device)
+        a = dist.mode if deterministic else dist.sample(self.generator, u)
         return a.cpu().numpy().astype(np.float32)
 
     def driver(self, deterministic: bool = True):
@@ -148,12 +151,15 @@ class QRSAC:
         # 3. actor (critic parameters frozen for this pass)
         for p in self.critics.parameters():
             p.requires_grad_(False)
-        dist = self.actor(obs)
+        raw = self.actor.raw(obs)
+        dist = head_to_distribution(raw, self.actor.distribution, self.actor.std_min, self.actor.std_max)
         new_a, logp = sample_with_log_prob(dist, self.generator)
         q = torch.minimum(*(c(obs, new_a).mean(dim=1) for c in self.critics))
         actor_loss = L.actor_loss(logp, q, cfg.alpha)
+        raw_sq = (raw * raw).mean()
+        loss = actor_loss + cfg.pre_tanh_reg * raw_sq if cfg.pre_tanh_reg > 0 else actor_loss
         self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+        loss.backward()
         if cfg.actor_grad_clip > 0:
             actor_gn = nn.utils.clip_grad_norm_(self.actor.parameters(), cfg.actor_grad_clip)
         else:
@@ -172,7 +178,7 @@ class QRSAC:
                 "quantile_spread": float(spread), "log_prob": float(logp.mean()),
                 "entropy_estimate": float(-logp.mean()),
                 "policy_scale": float(dist.scale.mean()), "critic_grad_norm": float(critic_gn),
-                "actor_grad_norm": float(actor_gn),
+                "actor_grad_norm": float(actor_gn), "actor_pre_tanh_abs_max": float(raw.abs().max()),
             }
 
     # ---- checkpoints ----

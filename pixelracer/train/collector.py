@@ -13,7 +13,10 @@ streams.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.special import ndtr
 
 from ..agent.replay import TransitionChunk
 
@@ -21,8 +24,16 @@ from ..agent.replay import TransitionChunk
 class Collector:
     """Steps `env` (a RacingVectorEnv) with `policy` (pixelracer.agent.Policy) or random actions."""
 
-    def __init__(self, env, policy, keys: tuple[str, ...], stream_offset: int = 0, seed: int | None = None):
+    def __init__(self, env, policy, keys: tuple[str, ...], stream_offset: int = 0, seed: int | None = None,
+                 noise_rho: float | None = None):
         self.env, self.policy, self.keys = env, policy, tuple(keys)
+        # exploration noise: per car and action dimension an AR(1) Gaussian z (stationary N(0, 1)), fed
+        # through the normal CDF as the policy's uniform sampling noise (and 2u - 1 as the warm-up's
+        # random action): marginals unchanged, consecutive draws correlated (default: the agent's noise_rho)
+        if noise_rho is None:
+            noise_rho = float(getattr(getattr(policy, "cfg", None), "noise_rho", 0.0))
+        self.noise_rho = float(noise_rho)
+        self._z = None
         self.n = env.num_envs
         self.stream_ids = np.arange(stream_offset, stream_offset + self.n)
         self.rng = np.random.default_rng(seed)
@@ -42,6 +53,15 @@ class Collector:
         self.fresh = True
         self.ep_return[:] = 0.0
         self.ep_len[:] = 0
+        if self.noise_rho > 0:
+            self._z = self.rng.standard_normal((self.n, 2))
+
+    def _noise(self) -> np.ndarray:
+        """(E, 2) uniform(0, 1) noise for this step (a car whose episode ended restarts its z)."""
+        rho = self.noise_rho
+        eps = self.rng.standard_normal((self.n, 2))
+        self._z = rho * self._z + math.sqrt(1.0 - rho * rho) * eps
+        return ndtr(self._z)
 
     def collect(self, steps: int, random_actions: bool = False) -> TransitionChunk:
         """`steps` steps of every car (steps * num_envs transitions)."""
@@ -59,15 +79,18 @@ class Collector:
         for t in range(T):
             for k in self.keys:
                 obs_buf[k][t] = self.obs[k]
+            u = self._noise() if self.noise_rho > 0 else None     # None: independent draws (the default)
             if random_actions:
-                a = self.rng.uniform(-1.0, 1.0, (E, 2)).astype(np.float32)
+                a = (self.rng.uniform(-1.0, 1.0, (E, 2)) if u is None else 2.0 * u - 1.0).astype(np.float32)
             else:
-                a = self.policy.act(self.obs, deterministic=False)
+                a = self.policy.act(self.obs, deterministic=False, noise=u)
             nobs, r, te, tr, info = self.env.step(a)
             act[t], rew[t], term[t], trunc[t] = a, r, te, tr
             self.ep_return += r
             self.ep_len += 1
             done = np.nonzero(te | tr)[0]
+            if done.size and u is not None:
+                self._z[done] = self.rng.standard_normal((done.size, 2))
             for e in done:
                 fo = info["final_obs"][e]
                 for k in self.keys:
