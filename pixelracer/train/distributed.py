@@ -49,7 +49,7 @@ from ..agent import QRSAC, SequenceReplay, capacity_for_budget, check_fits, need
 from ..agent.replay import obs_specs_from_space
 from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
 from .config import TrainConfig
-from .loop import _epoch_line, _progress, _Writer, end_of_epoch, prepare_run_folder
+from .loop import _epoch_line, _progress, _Writer, end_of_epoch, prepare_run_folder, record_eval
 from .workers import eval_actor_class, rollout_actor_class
 
 log = logging.getLogger("pixelracer.train.distributed")
@@ -359,24 +359,8 @@ class DistributedTrainer:
 
     def _record_eval(self, index: int, res: dict) -> None:
         entry = self.state["history"][index]
-        entry.update({"eval_return": res.get("return"), "eval_progress_m": res.get("progress_m"),
-                      "eval_laps_completed": res["laps_completed"], "eval_valid_laps": res["valid_laps"],
-                      "eval_lap_times": res["lap_times"], "eval_valid": res["valid"],
-                      "eval_best_valid_lap_s": res["best_valid_lap_s"], "eval_stop": res.get("stop_reason"),
-                      "eval_seconds": round(res.get("eval_seconds", 0.0), 1),
-                      "eval_policy_version": res.get("policy_version")})
-        w, step = self.writer, entry["env_steps"]
-        w.scalar("eval/return", res.get("return"), step)
-        w.scalar("eval/progress_m", res.get("progress_m"), step)
-        w.scalar("eval/laps_completed", res["laps_completed"], step)
-        w.scalar("eval/valid_laps", res["valid_laps"], step)
-        if res["lap_times"]:
-            w.scalar("eval/lap_time_s", min(res["lap_times"]), step)
-        if res["best_valid_lap_s"] is not None:
-            w.scalar("eval/best_valid_lap_s", res["best_valid_lap_s"], step)
-            w.scalar("eval/best_valid_lap_s_vs_wall", res["best_valid_lap_s"], int(entry["wall_s"]))
-        w.scalar("eval/progress_m_vs_wall", res.get("progress_m"), int(entry["wall_s"]))
-        w.flush()
+        record_eval(entry, res, self.writer, entry["env_steps"], int(entry["wall_s"]))
+        self.writer.flush()
         self._say(_epoch_line(entry))
 
     def _drain_evals(self) -> None:

@@ -213,24 +213,32 @@ def end_of_epoch(cfg: TrainConfig, env_cfg, learner: QRSAC, state: dict, writer:
         t0 = time.perf_counter()
         pol = learner.make_policy("cpu")
         res = flying_laps(env_cfg, pol.driver(deterministic=True), cfg.eval_laps, cfg.eval_max_lap_s)
-        entry.update({"eval_return": res.get("return"), "eval_progress_m": res.get("progress_m"),
-                      "eval_laps_completed": res["laps_completed"], "eval_valid_laps": res["valid_laps"],
-                      "eval_lap_times": res["lap_times"], "eval_valid": res["valid"],
-                      "eval_best_valid_lap_s": res["best_valid_lap_s"], "eval_stop": res.get("stop_reason"),
-                      "eval_seconds": round(time.perf_counter() - t0, 1)})
-        step = state["env_steps"]
-        writer.scalar("eval/return", res.get("return"), step)
-        writer.scalar("eval/progress_m", res.get("progress_m"), step)
-        writer.scalar("eval/laps_completed", res["laps_completed"], step)
-        writer.scalar("eval/valid_laps", res["valid_laps"], step)
-        if res["lap_times"]:
-            writer.scalar("eval/lap_time_s", min(res["lap_times"]), step)
-        if res["best_valid_lap_s"] is not None:
-            writer.scalar("eval/best_valid_lap_s", res["best_valid_lap_s"], step)
-            writer.scalar("eval/best_valid_lap_s_vs_wall", res["best_valid_lap_s"], int(state["wall_s"]))
-        writer.scalar("eval/progress_m_vs_wall", res.get("progress_m"), int(state["wall_s"]))
+        res["eval_seconds"] = time.perf_counter() - t0
+        record_eval(entry, res, writer, state["env_steps"], int(state["wall_s"]))
     writer.flush()
     return entry
+
+
+def record_eval(entry: dict, res: dict, writer: _Writer, step: int, wall_s: int) -> None:
+    """Merge a flying-lap evaluation result into an epoch's history entry and log it to TensorBoard
+    (against env steps, and the lap time and progress also against wall-clock seconds)."""
+    entry.update({"eval_return": res.get("return"), "eval_progress_m": res.get("progress_m"),
+                  "eval_laps_completed": res["laps_completed"], "eval_valid_laps": res["valid_laps"],
+                  "eval_lap_times": res["lap_times"], "eval_valid": res["valid"],
+                  "eval_best_valid_lap_s": res["best_valid_lap_s"], "eval_stop": res.get("stop_reason"),
+                  "eval_seconds": round(res.get("eval_seconds", 0.0), 1)})
+    if "policy_version" in res:
+        entry["eval_policy_version"] = res["policy_version"]
+    writer.scalar("eval/return", res.get("return"), step)
+    writer.scalar("eval/progress_m", res.get("progress_m"), step)
+    writer.scalar("eval/laps_completed", res["laps_completed"], step)
+    writer.scalar("eval/valid_laps", res["valid_laps"], step)
+    if res["lap_times"]:
+        writer.scalar("eval/lap_time_s", min(res["lap_times"]), step)
+    if res["best_valid_lap_s"] is not None:
+        writer.scalar("eval/best_valid_lap_s", res["best_valid_lap_s"], step)
+        writer.scalar("eval/best_valid_lap_s_vs_wall", res["best_valid_lap_s"], wall_s)
+    writer.scalar("eval/progress_m_vs_wall", res.get("progress_m"), wall_s)
 
 
 def _epoch_line(e: dict) -> str:
