@@ -277,7 +277,8 @@ def test_vector_env_autoresets_in_the_same_step():
         obs, _, term, trunc, infos = vec.step(np.zeros((2, 2)))
     assert trunc.all()
     assert infos["_final_obs"].all() and infos["final_obs"][0]["proprio"].shape == (17,)
-    assert np.all(infos["step"] == 5)
+    assert infos["final_info"][0]["step"] == 5 and np.all(infos["step"] == 0)  # the reset info, as Gymnasium
+    assert np.allclose(infos["s"], [vec.core.world.state[i, 16] for i in range(2)])
     obs, _, _, trunc, infos = vec.step(np.zeros((2, 2)))
     assert not trunc.any() and np.all(infos["step"] == 1)
 

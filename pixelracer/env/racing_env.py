@@ -99,8 +99,8 @@ class RacingVectorEnv(VectorEnv):
     """N cars of one task advanced together in one batched world (not N Python envs).
 
     Autoreset is Gymnasium's SAME_STEP mode: when car i's episode ends, the step returns its new
-    first observation, and `infos["final_obs"]` / `infos["final_info"]` hold the last ones (with
-    `infos["_final_obs"]` marking which cars ended). Seeding with `seed` seeds car i with seed + i,
+    first observation and its reset info, and `infos["final_obs"]` / `infos["final_info"]` hold the
+    last ones (with `infos["_final_obs"]` marking which cars ended). Seeding with `seed` seeds car i with seed + i,
     so car i matches a `RacingEnv` reset with seed + i.
     """
 
@@ -140,21 +140,24 @@ class RacingVectorEnv(VectorEnv):
         obs = self.core.observe()
         infos_list = [self.core.info(i, comps) for i in range(self.num_envs)]
         done = term | trunc
+        if not done.any():
+            return obs, reward.astype(np.float64), term, trunc, self._batch_infos(infos_list)
+        final_obs = {k: v.copy() for k, v in obs.items()}
+        final_infos = list(infos_list)
+        ended = np.nonzero(done)[0]
+        for i in ended:
+            self.core.reset_car(int(i))
+            infos_list[i] = self.core.info(int(i))
+        fresh = self.core.observe()
+        for k in obs:
+            obs[k][ended] = fresh[k][ended]
         infos = self._batch_infos(infos_list)
-        if done.any():
-            final_obs = {k: v.copy() for k, v in obs.items()}
-            ended = np.nonzero(done)[0]
-            for i in ended:
-                self.core.reset_car(int(i))
-            fresh = self.core.observe()
-            for k in obs:
-                obs[k][ended] = fresh[k][ended]
-            infos["final_obs"] = np.array([{k: final_obs[k][i] for k in final_obs} if done[i] else None
-                                           for i in range(self.num_envs)], dtype=object)
-            infos["_final_obs"] = done.copy()
-            infos["final_info"] = np.array([infos_list[i] if done[i] else None for i in range(self.num_envs)],
-                                           dtype=object)
-            infos["_final_info"] = done.copy()
+        infos["final_obs"] = np.array([{k: final_obs[k][i] for k in final_obs} if done[i] else None
+                                       for i in range(self.num_envs)], dtype=object)
+        infos["_final_obs"] = done.copy()
+        infos["final_info"] = np.array([final_infos[i] if done[i] else None for i in range(self.num_envs)],
+                                       dtype=object)
+        infos["_final_info"] = done.copy()
         return obs, reward.astype(np.float64), term, trunc, infos
 
     def set_pixel_mask(self, mask: np.ndarray | None) -> None:
