@@ -39,6 +39,7 @@ class Collector:
         self.rng = np.random.default_rng(seed)
         self._seed = seed
         self.obs = None
+        self.infos = None
         self.fresh = True
         self.ep_return = np.zeros(self.n)
         self.ep_len = np.zeros(self.n, dtype=np.int64)
@@ -48,7 +49,7 @@ class Collector:
         self.policy.load_weights(weights)
 
     def _reset(self) -> None:
-        obs, _ = self.env.reset(seed=self._seed)
+        obs, self.infos = self.env.reset(seed=self._seed)
         self.obs = {k: obs[k] for k in self.keys}
         self.fresh = True
         self.ep_return[:] = 0.0
@@ -63,8 +64,12 @@ class Collector:
         self._z = rho * self._z + math.sqrt(1.0 - rho * rho) * eps
         return ndtr(self._z)
 
-    def collect(self, steps: int, random_actions: bool = False) -> TransitionChunk:
-        """`steps` steps of every car (steps * num_envs transitions)."""
+    def collect(self, steps: int, random_actions: bool = False, demo=None) -> TransitionChunk:
+        """`steps` steps of every car (steps * num_envs transitions).
+
+        demo: a batch driver `demo(obs, infos) -> (E, 2) actions` (e.g. `train.demo.DemoDriver`) to act
+        instead of the policy; it is told `episodes_ended(cars)` after autoresets.
+        """
         if self.obs is None:
             self._reset()
         T, E = int(steps), self.n
@@ -80,15 +85,20 @@ class Collector:
             for k in self.keys:
                 obs_buf[k][t] = self.obs[k]
             u = self._noise() if self.noise_rho > 0 else None     # None: independent draws (the default)
-            if random_actions:
+            if demo is not None:
+                a = demo(self.obs, self.infos)
+            elif random_actions:
                 a = (self.rng.uniform(-1.0, 1.0, (E, 2)) if u is None else 2.0 * u - 1.0).astype(np.float32)
             else:
                 a = self.policy.act(self.obs, deterministic=False, noise=u)
             nobs, r, te, tr, info = self.env.step(a)
+            self.infos = info
             act[t], rew[t], term[t], trunc[t] = a, r, te, tr
             self.ep_return += r
             self.ep_len += 1
             done = np.nonzero(te | tr)[0]
+            if done.size and demo is not None:
+                demo.episodes_ended(done)
             if done.size and u is not None:
                 self._z[done] = self.rng.standard_normal((done.size, 2))
             for e in done:

@@ -13,6 +13,9 @@ from dataclasses import dataclass, field, fields
 from ..agent.config import DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
 
 
+WARMUP_DRIVERS = ("random", "builtin")
+
+
 def _f(default, help: str, **kw):
     return field(default=default, metadata={"help": help, **kw})
 
@@ -41,6 +44,9 @@ class TrainConfig:
     num_envs: int = _f(16, "cars collecting in the vector env")
     chunk_steps: int = _f(8, "steps per car in each collected chunk (weights are synced between chunks)")
     warmup_steps: int = _f(5000, "environment steps of uniform random actions before learning")
+    warmup_driver: str = _f("random", "what acts during the warm-up: random (uniform actions, as the paper) or "
+                                      "builtin (the built-in AI with --warmup-noise, seeding the replay with driving)")
+    warmup_noise: float = _f(0.15, "std of the Gaussian noise added to the built-in AI's warm-up actions")
     # replay
     replay_gb: float = _f(2.0, "replay memory budget in GB (sets the capacity)")
     replay_capacity: int = _f(0, "replay capacity in transitions (0: from --replay-gb)")
@@ -83,6 +89,11 @@ class TrainConfig:
             raise ValueError("workers and eval_workers must be >= 0, publish_every >= 1, worker_cpus >= 0")
         if self.workers == 0 and (self.ray_address or self.sync):
             raise ValueError("--ray-address and --sync need --workers N (N >= 1)")
+        check_choice("warm-up driver", self.warmup_driver, WARMUP_DRIVERS)
+        if self.warmup_noise < 0:
+            raise ValueError(f"warmup_noise must be >= 0, got {self.warmup_noise}")
+        if self.workers > 0 and self.warmup_driver != "random":
+            raise ValueError("--warmup-driver builtin runs in the single-process loop only (use --workers 0)")
         if not (self.device == "cpu" or self.device.startswith("cuda")):
             raise ValueError(f"device must be cpu, cuda or cuda:N, got {self.device!r}")
 

@@ -99,7 +99,6 @@ def train(cfg: TrainConfig) -> dict:
                             check_memory=False)
     policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
     collector = Collector(env, policy, keys, seed=cfg.seed)
-
     state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
     if cfg.resume:
         ck = load_checkpoint(last_path, map_location=cfg.device)
@@ -109,6 +108,10 @@ def train(cfg: TrainConfig) -> dict:
         if os.path.isfile(rp):
             replay.load(rp)
     collector.set_weights(learner.policy_weights())
+    demo = None
+    if cfg.warmup_driver == "builtin" and state["env_steps"] < cfg.warmup_steps:
+        from .demo import DemoDriver
+        demo = DemoDriver(env, cfg.warmup_noise, seed=cfg.seed)
     resolved = cfg.resolved()
     resolved["replay"] = {"capacity": replay.capacity, "gb": replay.nbytes() / 1e9, "streams": replay.S}
     resolved["parameters"] = learner.parameter_counts()
@@ -143,7 +146,7 @@ def train(cfg: TrainConfig) -> dict:
     try:
         while not done():
             warm = state["env_steps"] < cfg.warmup_steps
-            chunk = collector.collect(cfg.chunk_steps, random_actions=warm)
+            chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
             state["env_steps"] += chunk.num_steps
             for ret, ln in zip(chunk.episode_returns, chunk.episode_lengths):
