@@ -241,14 +241,17 @@ def corner_speed(kappa, slope, vcurv, bank, q):
 
 
 @njit(cache=True)
-def max_traction_force(v, kappa, slope, vcurv, bank, q):
-    """Largest tyre drive force (N) the driven axles carry at this point (0 when none is left)."""
-    if not traction_ok(v, kappa, slope, vcurv, bank, 0.0, q):
+def _largest_force(v, kappa, slope, vcurv, bank, q, braking):
+    """Largest longitudinal tyre force (N, positive) the tyres carry at this point, by bisection:
+    drive force on the driven axles, or braking force when `braking` (0 when the corner takes all)."""
+    sign = -1.0 if braking else 1.0
+    ok = braking_ok if braking else traction_ok
+    if not ok(v, kappa, slope, vcurv, bank, 0.0, q):
         return 0.0
     lo, hi = 0.0, q[Q_M] * A_MAX_SEARCH
     for _ in range(BISECT):
         mid = 0.5 * (lo + hi)
-        if traction_ok(v, kappa, slope, vcurv, bank, mid, q):
+        if ok(v, kappa, slope, vcurv, bank, sign * mid, q):
             lo = mid
         else:
             hi = mid
@@ -256,18 +259,15 @@ def max_traction_force(v, kappa, slope, vcurv, bank, q):
 
 
 @njit(cache=True)
+def max_traction_force(v, kappa, slope, vcurv, bank, q):
+    """Largest tyre drive force (N) the driven axles carry at this point (0 when none is left)."""
+    return _largest_force(v, kappa, slope, vcurv, bank, q, False)
+
+
+@njit(cache=True)
 def max_braking_force(v, kappa, slope, vcurv, bank, q):
     """Largest tyre braking force (N, positive) at this point (0 when the corner takes everything)."""
-    if not braking_ok(v, kappa, slope, vcurv, bank, 0.0, q):
-        return 0.0
-    lo, hi = 0.0, q[Q_M] * A_MAX_SEARCH
-    for _ in range(BISECT):
-        mid = 0.5 * (lo + hi)
-        if braking_ok(v, kappa, slope, vcurv, bank, -mid, q):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return _largest_force(v, kappa, slope, vcurv, bank, q, True)
 
 
 @njit(cache=True)
