@@ -484,7 +484,7 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
     terrain = int(prm[P_TERRAIN])
     seed = int(prm[P_SEED])
     hmax = gmeta[5]
-    t_fine = 12.0 * gmeta[2] + 16.0
+    t_fine = 6.0 * gmeta[2] + 8.0   # beyond this the coarse grid (in cache) is exact enough
     sx, sy, sz = light[L_SUN], light[L_SUN + 1], light[L_SUN + 2]
     for k in range(ncam):
         px, py, pz = cams[k, 0], cams[k, 1], cams[k, 2]
@@ -545,7 +545,8 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
             ddh = math.sqrt(ddx * ddx + ddy * ddy)
             hcam = pz - h_c
             if ddz < -1e-3 and hcam > 0.0:
-                t = max(0.25, 0.75 * hcam * ddh / (-ddz))
+                # just short of the bottom row (the first sample fills the rows below it)
+                t = max(0.25, 0.97 * hcam * ddh / (-ddz))
             else:
                 t = 0.5
             t_p = 0.0
@@ -554,6 +555,7 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
             under_p = cam_ceil > 0.0
             rc_p = -1e9
             first = True
+            hid_boost = False
             pc_ok = False
             pc_r = 0.0
             pc_g = 0.0
@@ -850,6 +852,10 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
                         ybuf -= 1
                 else:
                     pc_ok = False
+                    if t > 60.0:
+                        # far and hidden behind nearer ground: a longer step (curtains and boxes
+                        # in between are still found analytically)
+                        hid_boost = True
                 # ---- tunnel ceiling ----
                 kk = i if f < 0.5 else j
                 ceil = T[kk, T_CEIL]
@@ -884,7 +890,7 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
                 if _row(t, hmax - pz, a1, a2, b1, b2, cy, fy) >= ybuf - 0.5 and not under:
                     break
                 # ---- step ----
-                rate = fy * (abs(dz) + 0.3) / (t * t)
+                rate = fy * (abs(dz) + 0.05) / (t * t)
                 if row_p < 1e8 and step > 0.0:
                     obs = abs(row - row_p) / step
                     if obs > rate:
@@ -894,6 +900,9 @@ def render_view(out, cams, cols, grid, gmeta, cgrid, cmeta, T, ds, length, boxes
                     dtn = kmin * t
                 if dtn > kmax * t:
                     dtn = kmax * t
+                if hid_boost:
+                    dtn = 0.6 * t
+                    hid_boost = False
                 t_p = t
                 s_p, n_p, h_p, ok_p = s, n, h, ok
                 row_p = row

@@ -72,7 +72,7 @@ class Renderer:
         self._sky = np.ascontiguousarray(build_sky(self.condition, self.scene.skyline, n_az, n_el, self.seed).transpose(1, 0, 2))
         self._light = light_vector(self.condition)
         terrain = _TERRAIN_CODE.get(self.scene.terrain, 0)
-        self._prm = np.array([alpha, max_distance, 0.3, 1.0, 2.5, 0.004, terrain, self.seed], dtype=np.float64)
+        self._prm = np.array([alpha, max_distance, 0.3, 1.0, 3.5, 0.004, terrain, self.seed], dtype=np.float64)
         self._prm_mirror = self._prm.copy()
         self._prm_mirror[raster.P_HEADON] = 0.0
         # the mirror is a few rows around the horizon: a shorter draw distance, coarser far steps
