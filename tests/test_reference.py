@@ -173,3 +173,48 @@ def test_reference_cli_bad_names(capsys):
     from pixelracer.cli import main
     assert main(["reference", "--scenario", "nowhere", "--no-ai"]) == 2
     assert "nowhere" in capsys.readouterr().err
+
+
+# ---- practice: the built-in AI's local margins ----
+
+def test_incident_starts_one_per_run_of_bad_steps():
+    from pixelracer.reference.practice import incident_starts
+    u = np.arange(0.0, 1000.0, 10.0)
+    bad = np.zeros(len(u), bool)
+    bad[10:14] = True     # 100-130 m
+    bad[16:18] = True     # 160-170 m: within 100 m of the first, the same incident
+    bad[50:52] = True     # 500 m
+    assert incident_starts(u, bad) == [100.0, 500.0]
+    assert incident_starts(u, np.zeros(len(u), bool)) == []
+
+
+def test_lower_before_tapers_in_and_wraps_around_the_line():
+    from pixelracer.reference.practice import lower_before
+    u = np.arange(0.0, 1000.0, 1.0)
+    f = lower_before(np.ones_like(u), u, 1000.0, u0=500.0, cut=0.1, before_m=200.0, after_m=50.0, floor=0.8)
+    assert f[299] == 1.0 and f[551] == 1.0               # outside [u0 - 200, u0 + 50]
+    assert f[400] == pytest.approx(0.9) and f[550] == pytest.approx(0.9)   # flat from u0 - 100 to u0 + 50
+    assert 0.9 < f[350] < 1.0 and np.all(np.diff(f[300:401]) <= 1e-12)     # a monotone taper in
+    w = lower_before(np.ones_like(u), u, 1000.0, u0=50.0, cut=0.1, before_m=200.0, after_m=50.0, floor=0.8)
+    assert w[950] == pytest.approx(0.9) and w[0] == pytest.approx(0.9) and w[99] == pytest.approx(0.9)
+    assert w[500] == 1.0
+    low = lower_before(np.full_like(u, 0.85), u, 1000.0, 500.0, 0.1, 200.0, 50.0, floor=0.8)
+    assert low.min() == pytest.approx(0.8)
+
+
+def test_practice_removes_the_incidents_of_a_too_fast_ai():
+    from pixelracer.reference import builtin_driver, builtin_env
+    from pixelracer.reference.driver import DriverConfig
+    from pixelracer.reference.practice import practise
+    ref = compute_reference("oval", "alfa_romeo_4c", "sport_medium")
+    cfg = DriverConfig(speed_factor=1.03, practice_runs=8)
+    plain = run_builtin_ai(ref, laps=2, config=dataclasses.replace(cfg, practice_runs=0))
+    assert not all(plain.valid)            # 3 % over the profile: the 4C runs off
+    pr = practise(ref, cfg, laps=2)
+    assert pr.incidents[0] and pr.clean and pr.runs <= 8
+    assert 0.8 <= pr.local_factor.min() < 1.0 and pr.local_factor.max() == 1.0
+    protocol = ref.protocol(laps=2)
+    env = builtin_env(ref, protocol)
+    res = run_flying_laps(env, builtin_driver(ref, cfg, env.proprio_names), protocol)
+    assert res.completed and all(res.valid), res.to_dict()
+    assert res.best_lap < 1.1 * ref.lap_time

@@ -23,6 +23,7 @@ def add_parser(sub) -> None:
 def collect(args: argparse.Namespace) -> tuple[dict, object]:
     """The reference and the built-in AI's laps as plain data (and the Reference)."""
     from ..reference import driver_config_for, run_builtin_ai, scenario_reference
+    from ..reference.reference import practice_result
     if args.laps < 1:
         raise ValueError(f"--laps must be >= 1, got {args.laps}")
     ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
@@ -38,6 +39,12 @@ def collect(args: argparse.Namespace) -> tuple[dict, object]:
                     "builtin_ai_gap_s": None if best is None else round(best - ref.lap_time, 3),
                     "builtin_ai_gap_pct": None if best is None else round(100 * (best / ref.lap_time - 1), 2),
                     "builtin_ai_completed": res.completed})
+        practice = practice_result(ref, cfg)
+        if practice is not None:
+            out["builtin_ai_practice"] = {"runs": practice.runs, "clean": practice.clean,
+                                          "incidents_per_run": [len(x) for x in practice.incidents],
+                                          "min_local_factor": round(float(practice.local_factor.min()), 3),
+                                          "slowed_share": round(float((practice.local_factor < 1.0).mean()), 3)}
     return out, ref
 
 
@@ -63,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"  built-in AI best    {data['builtin_ai_best_lap_s']:.3f} s  (+{data['builtin_ai_gap_s']:.3f} s, "
                   f"{data['builtin_ai_gap_pct']:+.2f} % on the reference)")
+    if "builtin_ai_practice" in data:
+        pr = data["builtin_ai_practice"]
+        print(f"  practice            {pr['runs']} run{'s' if pr['runs'] != 1 else ''} ({'clean' if pr['clean'] else 'NOT clean'} at the end), "
+              f"{100 * pr['slowed_share']:.0f} % of the line slowed, local factor down to {pr['min_local_factor']}")
     if args.plot:
         print(f"  plot                {args.plot}")
     return 0

@@ -59,6 +59,11 @@ class DriverConfig:
     yaw_margin: float = 0.12       # ... or the yaw rate exceeds the line's (v kappa) by this (rad/s)
     slide_brake: float = 0.15      # most brake while sliding (braking in a slide spins the car)
     trail_brake: float = 0.0       # brake limit 1 - trail_brake * (lateral g / mu) while cornering
+    practice_runs: int = 0         # practice runs that learn local speed margins (0: one margin everywhere)
+    practice_cut: float = 0.03     # each incident lowers the local speed by this share ...
+    practice_before_m: float = 250.0  # ... from this far before it ...
+    practice_after_m: float = 50.0    # ... to this far after it (along the racing line)
+    practice_floor: float = 0.8       # the local factor never drops below this
 
 
 class BuiltinDriver:
@@ -69,10 +74,13 @@ class BuiltinDriver:
         car, tyre: the car (wheelbase, steering lock, axle loads) and tyre (slip angles).
         config: tuning; `speed_factor` is the safety margin on the profile's speeds.
         proprio: the env's proprio names (to find the steering angle), default the paper's 17.
+        local_factor: an extra speed factor per racing-line point (see `pixelracer.reference.practice`),
+            multiplying `speed_factor`; default 1 everywhere.
     """
 
     def __init__(self, line: RacingLine, profile: SpeedProfile, car: Car, tyre: Tyre,
-                 config: DriverConfig | None = None, proprio: list[str] | None = None):
+                 config: DriverConfig | None = None, proprio: list[str] | None = None,
+                 local_factor: np.ndarray | None = None):
         self.line = line
         self.profile = profile
         self.cfg = config or DriverConfig()
@@ -85,7 +93,14 @@ class BuiltinDriver:
         self.xy = line.xy
         self.u = line.u
         self.length = line.length
-        self.v_ref = profile.v * self.cfg.speed_factor
+        if local_factor is None:
+            local_factor = np.ones_like(profile.v)
+        local_factor = np.asarray(local_factor, dtype=np.float64)
+        if local_factor.shape != profile.v.shape:
+            raise ValueError(f"local_factor must have one value per racing-line point {profile.v.shape}, "
+                             f"got {local_factor.shape}")
+        self.local_factor = local_factor
+        self.v_ref = profile.v * self.cfg.speed_factor * local_factor
         self.ff = profile.pedal
         self.idx = 0
         self.integral = 0.0

@@ -23,14 +23,16 @@ from .speed_profile import SpeedProfile, speed_profile
 
 DEFAULT_RUN_UP_M = 300.0
 
-# the built-in AI's tuning per scenario (its safety margin on the profile speed)
+# the built-in AI's tuning per scenario: its margin on the profile speed, and practice runs that
+# widen the margin locally where it has incidents (pixelracer.reference.practice)
 SCENARIO_DRIVERS: dict[str, DriverConfig] = {
-    "monza": DriverConfig(speed_factor=0.95),
-    "tokyo": DriverConfig(speed_factor=0.95),
+    "monza": DriverConfig(speed_factor=0.98, practice_runs=12),
+    "tokyo": DriverConfig(speed_factor=0.97, practice_runs=12),
     # the 4C on sport mediums turns under braking in fast corners (Blanchimont, Stavelot): the AI
-    # keeps a wider margin there, brakes less while cornering and looks further ahead
-    "spa": DriverConfig(speed_factor=0.90, trail_brake=0.5, preview_s=0.6),
+    # brakes less while cornering and looks further ahead; practice slows it before those corners
+    "spa": DriverConfig(speed_factor=0.99, trail_brake=0.5, preview_s=0.6, practice_runs=12),
 }
+_PRACTICE_CACHE: dict[tuple, object] = {}
 
 
 @dataclass(frozen=True)
@@ -102,8 +104,29 @@ def scenario_reference(scenario: str, **overrides) -> Reference:
 
 
 def builtin_driver(ref: Reference, config: DriverConfig | None = None, proprio: list[str] | None = None) -> BuiltinDriver:
-    """The built-in AI for a reference (tuning `config`, default DriverConfig())."""
-    return BuiltinDriver(ref.line, ref.profile, ref.car, ref.tyre, config, proprio)
+    """The built-in AI for a reference (tuning `config`, default DriverConfig()).
+
+    With `config.practice_runs` > 0 it first learns its local margins in practice runs (a few
+    seconds; cached per reference and config for the process)."""
+    config = config or DriverConfig()
+    return BuiltinDriver(ref.line, ref.profile, ref.car, ref.tyre, config, proprio, practice_margins(ref, config))
+
+
+def practice_margins(ref: Reference, config: DriverConfig) -> np.ndarray | None:
+    """The local speed factors learnt in practice (None without practice runs); cached."""
+    res = practice_result(ref, config)
+    return None if res is None else res.local_factor
+
+
+def practice_result(ref: Reference, config: DriverConfig):
+    """The `PracticeResult` of config's practice runs on ref (None without practice runs); cached."""
+    if config.practice_runs < 1:
+        return None
+    key = (ref.track.name, ref.track.length, ref.car.name, ref.tyre.name, ref.lap_time, config)
+    if key not in _PRACTICE_CACHE:
+        from .practice import practise
+        _PRACTICE_CACHE[key] = practise(ref, config)
+    return _PRACTICE_CACHE[key]
 
 
 def builtin_env(ref: Reference, protocol: FlyingLapProtocol, image: bool = False, condition: str = "day_clear",
