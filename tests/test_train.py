@@ -57,6 +57,9 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
     assert s2["epochs"] == 2 and s2["grad_steps"] == 24 and s2["env_steps"] > s1["env_steps"]
     hist = json.load(open(os.path.join(out, "history.json")))["history"]
     assert [h["epoch"] for h in hist] == [1, 2] and "eval_progress_m" in hist[0]
+    # best.pt only once an evaluation drove a valid lap
+    any_valid = any(h.get("eval_best_valid_lap_s") is not None for h in hist)
+    assert os.path.isfile(os.path.join(out, "best.pt")) == any_valid
 
 
 def test_resume_restores_the_learner_exactly(tmp_path):
@@ -104,3 +107,14 @@ def test_replay_budget_error_before_training(tmp_path, capsys):
                "--no-progress"])
     assert rc == 2
     assert "RAM is available" in capsys.readouterr().err
+
+
+def test_new_best_only_on_a_faster_valid_lap():
+    from pixelracer.train.loop import is_new_best
+    state: dict = {}
+    assert not is_new_best(state, {"epoch": 1, "eval_best_valid_lap_s": None})   # no valid lap
+    assert is_new_best(state, {"epoch": 2, "eval_best_valid_lap_s": 150.0})
+    assert not is_new_best(state, {"epoch": 3, "eval_best_valid_lap_s": 151.0})
+    assert not is_new_best(state, {"epoch": 4, "eval_best_valid_lap_s": 150.0})  # ties keep the older
+    assert is_new_best(state, {"epoch": 5, "eval_best_valid_lap_s": 140.5})
+    assert state == {"best_valid_lap_s": 140.5, "best_epoch": 5}

@@ -123,6 +123,8 @@ def train(cfg: TrainConfig) -> dict:
                    "agent_config": agent_cfg.to_dict(), "obs_shapes": obs_shapes, "proprio_names": proprio_names,
                    "env_config": env_cfg.to_dict(), "reason": reason}
         atomic_torch_save(payload, last_path)
+        if reason == "best":
+            atomic_torch_save(payload, os.path.join(cfg.out, "best.pt"))
         if cfg.save_replay:
             replay.save(os.path.join(cfg.out, "replay.npz"))
         atomic_json({k: v for k, v in state.items()}, os.path.join(cfg.out, "history.json"))
@@ -185,7 +187,7 @@ def train(cfg: TrainConfig) -> dict:
                 state["wall_s"] = time.perf_counter() - start_wall
                 entry = end_of_epoch(cfg, env_cfg, learner, state, writer)
                 state["history"].append(entry)
-                checkpoint("epoch")
+                checkpoint("best" if is_new_best(state, entry) else "epoch")
                 if bar is not None:
                     bar.write(_epoch_line(entry))
     except KeyboardInterrupt:
@@ -207,6 +209,17 @@ def train(cfg: TrainConfig) -> dict:
                "last_eval": state["history"][-1] if state["history"] else None}
     atomic_json(summary, os.path.join(cfg.out, "summary.json"))
     return summary
+
+
+def is_new_best(state: dict, entry: dict) -> bool:
+    """Whether the epoch's evaluation set a new best valid lap (then recorded in state)."""
+    lap = entry.get("eval_best_valid_lap_s")
+    best = state.get("best_valid_lap_s")
+    if lap is None or (best is not None and lap >= best):
+        return False
+    state["best_valid_lap_s"] = lap
+    state["best_epoch"] = entry["epoch"]
+    return True
 
 
 def end_of_epoch(cfg: TrainConfig, env_cfg, learner: QRSAC, state: dict, writer: _Writer) -> dict:
