@@ -118,3 +118,11 @@ def test_new_best_only_on_a_faster_valid_lap():
     assert not is_new_best(state, {"epoch": 4, "eval_best_valid_lap_s": 150.0})  # ties keep the older
     assert is_new_best(state, {"epoch": 5, "eval_best_valid_lap_s": 140.5})
     assert state == {"best_valid_lap_s": 140.5, "best_epoch": 5}
+
+
+def test_reference_times_for_a_custom_track_car_and_tyre():
+    from pixelracer.train import reference_times
+    ref = reference_times("monza", track="oval", car="alfa_romeo_4c", tyre="sport_medium")
+    assert ref["available"] and ref["track"] == "oval" and ref["car"] == "alfa_romeo_4c"
+    assert 15.0 < ref["reference_lap_s"] < ref["builtin_ai_best_lap_s"] < 40.0
+    assert not reference_times(None)["available"]

@@ -35,8 +35,7 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
         env_d["latency_frames"] = tuple(env_d["latency_frames"])
     env_cfg = EnvConfig(**env_d)
     res = flying_laps(env_cfg, policy.driver(deterministic=True), laps, max_lap_s, seed=seed)
-    ref = reference_times(env_cfg.scenario if not any(env_d.get(k) for k in ("track", "car", "tyre", "condition"))
-                          else None)
+    ref = reference_times(env_cfg.scenario, env_d.get("track"), env_d.get("car"), env_d.get("tyre"))
     state = ck.get("train_state", {})
     return {
         "checkpoint": path, "agent": ck["agent_config"]["variant"], "preset": ck["agent_config"]["preset"],

@@ -124,10 +124,15 @@ def _summarise(res: dict) -> dict:
     return res
 
 
-def reference_times(scenario: str | None) -> dict:
-    """{'reference_lap_s', 'builtin_ai_best_lap_s'} from `pixelracer reference`, or a note why not."""
-    if not scenario:
-        return {"available": False, "note": "no scenario (custom track/car): no reference times"}
+def reference_times(scenario: str | None, track: str | None = None, car: str | None = None,
+                    tyre: str | None = None) -> dict:
+    """{'reference_lap_s', 'builtin_ai_best_lap_s'} from `pixelracer reference`, or a note why not.
+
+    With track/car/tyre (overriding the scenario's) the reference is that combination's, and the
+    built-in AI drives with its default tuning (`DriverConfig()`, no per-scenario practice)."""
+    overrides = [x for k, v in (("--track", track), ("--car", car), ("--tyre", tyre)) if v for x in (k, v)]
+    if not scenario and not overrides:
+        return {"available": False, "note": "no scenario and no track/car/tyre: no reference times"}
     from .. import cli
     if "reference" not in cli.COMMANDS:
         return {"available": False, "note": "`pixelracer reference` is not available yet (built-in AI and "
@@ -135,14 +140,14 @@ def reference_times(scenario: str | None) -> dict:
     buf = io.StringIO()
     try:
         with contextlib.redirect_stdout(buf):
-            rc = cli.main(["reference", "--scenario", scenario, "--json"])
+            rc = cli.main(["reference", "--scenario", scenario or "monza", *overrides, "--json"])
         data = json.loads(buf.getvalue())
     except (SystemExit, json.JSONDecodeError, Exception) as exc:  # noqa: BLE001 - report, never crash an eval
         return {"available": False, "note": f"`pixelracer reference` failed: {exc}"}
     if rc != 0:
         return {"available": False, "note": f"`pixelracer reference` exited with {rc}"}
     out = {"available": True}
-    for k in ("reference_lap_s", "builtin_ai_best_lap_s"):
+    for k in ("track", "car", "tyre", "reference_lap_s", "builtin_ai_best_lap_s"):
         if k in data:
             out[k] = data[k]
     return out
@@ -159,8 +164,10 @@ def compare(result: dict, ref: dict) -> dict:
     return out
 
 
-def fixed_horizon_return(env_cfg, driver, steps: int = 300, starts: tuple[float, ...] = (0.0,), seed: int = 0) -> dict:
-    """Mean return and progress of `driver` over `steps` steps from standing starts at arc lengths `starts`.
+def fixed_horizon_return(env_cfg, driver, steps: int = 300, starts: tuple[float, ...] = (0.0,), seed: int = 0,
+                         speed: float = 0.0) -> dict:
+    """Mean return and progress of `driver` over `steps` steps from starts at arc lengths `starts`
+    (on the centre line, at `speed` m/s: 0 is a standing start).
 
     A simple, protocol-free yardstick (used by the learning smoke test to compare with a random policy).
     """
@@ -168,7 +175,7 @@ def fixed_horizon_return(env_cfg, driver, steps: int = 300, starts: tuple[float,
     env = RacingEnv(env_cfg.replace(episode_seconds=steps / 10.0 + 1.0, early_termination=False))
     rets, progs = [], []
     for i, s in enumerate(starts):
-        obs, info = env.reset(seed=seed + i, options={"s": float(s), "offset": 0.0, "speed": 0.0})
+        obs, info = env.reset(seed=seed + i, options={"s": float(s), "offset": 0.0, "speed": float(speed)})
         p0, total = info["progress"], 0.0
         for _ in range(steps):
             obs, r, term, trunc, info = env.step(driver(obs))
