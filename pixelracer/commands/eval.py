@@ -20,20 +20,13 @@ def add_parser(sub) -> None:
 
 
 def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, seed: int = 0) -> dict:
-    from ..env import EnvConfig
-    from ..env.reward import RewardConfig
-    from ..train.checkpoint import policy_from_checkpoint
+    from ..train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
     from ..train.evaluate import compare, flying_laps, reference_times
     if laps < 1:
         raise ValueError(f"--laps must be >= 1, got {laps}")
     policy, ck = policy_from_checkpoint(path)
     env_d = dict(ck["env_config"])
-    reward = env_d.pop("reward", None)
-    if isinstance(reward, dict):
-        env_d["reward"] = RewardConfig(**reward)
-    if isinstance(env_d.get("latency_frames"), list):
-        env_d["latency_frames"] = tuple(env_d["latency_frames"])
-    env_cfg = EnvConfig(**env_d)
+    env_cfg = env_config_from_checkpoint(ck)
     res = flying_laps(env_cfg, policy.driver(deterministic=True), laps, max_lap_s, seed=seed)
     ref = reference_times(env_cfg.scenario, env_d.get("track"), env_d.get("car"), env_d.get("tyre"))
     state = ck.get("train_state", {})

@@ -49,3 +49,16 @@ def policy_from_checkpoint(path: str, device: str = "cpu"):
     pol = Policy(cfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"), device)
     pol.load_weights(ck["learner"]["actor"])
     return pol, ck
+
+
+def env_config_from_checkpoint(ck: dict):
+    """The `EnvConfig` a checkpoint was trained with (its saved env_config, types restored)."""
+    from ..env import EnvConfig
+    from ..env.reward import RewardConfig
+    env_d = dict(ck["env_config"])
+    reward = env_d.pop("reward", None)
+    if isinstance(reward, dict):
+        env_d["reward"] = RewardConfig(**reward)
+    if isinstance(env_d.get("latency_frames"), list):
+        env_d["latency_frames"] = tuple(env_d["latency_frames"])
+    return EnvConfig(**env_d)
