@@ -218,3 +218,14 @@ def test_practice_removes_the_incidents_of_a_too_fast_ai():
     res = run_flying_laps(env, builtin_driver(ref, cfg, env.proprio_names), protocol)
     assert res.completed and all(res.valid), res.to_dict()
     assert res.best_lap < 1.1 * ref.lap_time
+
+
+def test_min_time_refinement_is_faster_and_stays_inside_the_limits():
+    from pixelracer.reference.min_time import refine_reference
+    ref = compute_reference("oval", "alfa_romeo_4c", "sport_medium")
+    fast, res = refine_reference(ref, schedule=((40.0, 0.5, 6, 1),))
+    assert res.start_lap_time == pytest.approx(ref.lap_time)
+    assert fast.lap_time == pytest.approx(res.lap_time) and fast.lap_time < ref.lap_time - 0.1   # 1.6 % here
+    assert res.evaluations > 30
+    assert np.all(fast.line.n >= fast.line.n_min - 1e-12) and np.all(fast.line.n <= fast.line.n_max + 1e-12)
+    assert line_inside_limits(ref.track, fast.line, 0.5 * float(ref.car.params[8]))

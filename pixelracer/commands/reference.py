@@ -15,6 +15,9 @@ def add_parser(sub) -> None:
     p.add_argument("--laps", type=int, default=4, help="built-in AI flying laps (best of them is reported)")
     p.add_argument("--speed-factor", type=float, default=None, help="built-in AI's share of the profile speed")
     p.add_argument("--no-ai", action="store_true", help="only the reference lap")
+    p.add_argument("--min-time", action="store_true",
+                   help="refine the minimum-curvature line toward minimum lap time first (a pattern search; "
+                        "about a minute for Spa, progress on stderr)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="PNG", help="draw the racing line coloured by speed and the speed trace")
     p.set_defaults(func=run)
@@ -27,7 +30,15 @@ def collect(args: argparse.Namespace) -> tuple[dict, object]:
     if args.laps < 1:
         raise ValueError(f"--laps must be >= 1, got {args.laps}")
     ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
+    refined = None
+    if getattr(args, "min_time", False):
+        from ..reference.min_time import refine_reference
+        ref, refined = refine_reference(ref, progress=True)
     out = {"scenario": args.scenario, **ref.summary()}
+    if refined is not None:
+        out["min_time"] = {"min_curvature_lap_s": round(refined.start_lap_time, 3),
+                           "gain_s": round(refined.start_lap_time - refined.lap_time, 3),
+                           "profile_evaluations": refined.evaluations}
     if not args.no_ai:
         overridden = any((args.track, args.car, args.tyre))
         cfg = driver_config_for(None if overridden else args.scenario, args.speed_factor)
