@@ -120,3 +120,29 @@ def test_critic_gradients_are_clipped():
     # the gradients the critic optimiser stepped with: one global norm over both critics
     total = torch.sqrt(sum((p.grad ** 2).sum() for p in learner.critics.parameters() if p.grad is not None))
     assert float(total) <= 1e-3 * 1.0001
+
+
+def test_averaged_actor_is_a_polyak_average_and_learning_rates_scale():
+    cfg = AgentConfig.from_preset("compact", "privileged", batch_size=8, actor_avg_tau=0.25)
+    learner = QRSAC(cfg, SHAPES, seed=0)
+    obs = {k: v.numpy() for k, v in _obs(8, ("proprio", "course")).items()}
+    batch = {"obs": obs, "next_obs": obs, "action": np.zeros((8, 2), np.float32),
+             "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}
+    avg0 = {k: v.clone() for k, v in learner.avg_actor.state_dict().items()}
+    learner.set_lr_scale(0.5)
+    assert learner.actor_opt.param_groups[0]["lr"] == pytest.approx(0.5 * cfg.actor_lr)
+    assert learner.critic_opt.param_groups[0]["lr"] == pytest.approx(0.5 * cfg.critic_lr)
+    learner.update(batch)
+    cur = learner.actor.state_dict()
+    moved = False
+    for k, v in learner.avg_actor.state_dict().items():
+        if v.dtype.is_floating_point:
+            assert torch.allclose(v, 0.75 * avg0[k] + 0.25 * cur[k], atol=1e-6)
+            moved |= not torch.equal(v, cur[k])
+    assert moved                                                   # the average lags the actor
+    avg_w, cur_w = learner.policy_weights(average=True), learner.policy_weights()
+    assert any(not torch.equal(avg_w[k], cur_w[k]) for k in avg_w)
+    # without an average, `average=True` falls back to the actor itself
+    plain = QRSAC(AgentConfig.from_preset("compact", "privileged", batch_size=8, actor_avg_tau=0.0), SHAPES, seed=0)
+    assert plain.avg_actor is None and "avg_actor" not in plain.state_dict()
+    assert all(torch.equal(a, b) for a, b in zip(plain.policy_weights(True).values(), plain.policy_weights().values()))

@@ -29,6 +29,25 @@ def test_config_defaults_and_errors():
     assert r["agent_config"]["n_step"] == 7 and r["env_config"]["image"] is False
 
 
+def test_learning_rate_schedule():
+    assert TrainConfig().lr_scale(5.0) == 1.0                                # constant by default (the paper)
+    c = TrainConfig(hours=2.0, lr_final=0.2, lr_decay_start=1.0)
+    assert [c.lr_scale(h) for h in (0.0, 0.5, 1.0)] == [1.0, 1.0, 1.0]     # flat until the decay starts
+    assert c.lr_scale(1.5) == pytest.approx(0.6) and c.lr_scale(2.0) == pytest.approx(0.2)
+    assert c.lr_scale(3.0) == pytest.approx(0.2)                             # held after --hours (a resume past it)
+    assert TrainConfig(hours=4.0, lr_final=0.5).lr_scale(1.0) == pytest.approx(0.875)
+    with pytest.raises(ValueError, match="lr_final must lie in"):
+        TrainConfig(hours=1.0, lr_final=0.0)
+    with pytest.raises(ValueError, match="needs a wall-clock budget"):
+        TrainConfig(lr_final=0.5)
+    with pytest.raises(ValueError, match="lr_decay_start must lie in"):
+        TrainConfig(hours=1.0, lr_final=0.5, lr_decay_start=1.0)
+    with pytest.raises(ValueError, match="actor_avg_tau must lie in"):
+        TrainConfig(actor_avg_tau=1.5).agent_config()
+    assert TrainConfig().agent_config().actor_avg_tau == 0.001
+    assert TrainConfig(preset="paper").agent_config().actor_avg_tau == 0.0   # the paper evaluates its actor
+
+
 def test_checkpoint_round_trip_and_resume(tmp_path):
     out = str(tmp_path / "run")
     s1 = train(TrainConfig(**TINY, epochs=1, out=out))
@@ -47,7 +66,14 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
     learner.load_state_dict(ck["learner"])
     rng = np.random.default_rng(0)
     obs = {"proprio": rng.normal(size=(5, 17)).astype(np.float32), "course": rng.normal(size=(5, 531)).astype(np.float32)}
-    assert np.array_equal(pol.act(obs, True), learner.make_policy().act(obs, True))
+    assert pol.weights == "average" and "avg_actor" in ck["learner"]       # compact keeps an averaged actor
+    assert np.array_equal(pol.act(obs, True), learner.make_policy(average=True).act(obs, True))
+    cur, _ = policy_from_checkpoint(os.path.join(out, "last.pt"), weights="current")
+    assert cur.weights == "current"
+    assert np.array_equal(cur.act(obs, True), learner.make_policy().act(obs, True))
+    assert not np.array_equal(cur.act(obs, True), pol.act(obs, True))    # 12 steps apart from the average
+    with pytest.raises(ValueError, match="allowed: average, current"):
+        policy_from_checkpoint(os.path.join(out, "last.pt"), weights="best")
     assert learner.grad_steps == 12
     # an existing run folder without --resume is refused
     with pytest.raises(FileExistsError, match="--resume"):

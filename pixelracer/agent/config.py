@@ -51,6 +51,9 @@ class AgentConfig:
     pre_tanh_reg: float = 0.0          # ours: actor loss + pre_tanh_reg * mean(raw^2) over the actor's 4 outputs
                                        # before their tanh (SAC's reference code: 1e-3 on mean and log-std);
                                        # keeps Adam from driving them into saturation (docs/agent.md)
+    actor_avg_tau: float = 0.0         # ours: a Polyak average of the actor, theta_avg <- (1 - r) theta_avg + r theta
+                                       # after every actor step, is the evaluated policy (0: none, evaluate the
+                                       # current actor). Smooths the step-to-step swings of a fast-learning actor.
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
@@ -68,6 +71,8 @@ class AgentConfig:
             raise ValueError("need 0 < std_min < std_max")
         if not 0.0 <= self.noise_rho < 1.0:
             raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
+        if not 0.0 <= self.actor_avg_tau <= 1.0:
+            raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
         if self.pre_tanh_reg < 0:
             raise ValueError(f"pre_tanh_reg must be >= 0, got {self.pre_tanh_reg}")
         for name in ("actor_lr", "critic_lr"):
@@ -83,7 +88,7 @@ class AgentConfig:
             # Far fewer gradient steps fit in a CPU budget than the paper's 24M, so the compact preset
             # learns faster per step (docs/agent.md, 'Hyperparameters').
             base.update(batch_size=256, actor_lr=3e-4, critic_lr=3e-4, tau=0.005, value_scale=10.0,
-                        std_min=0.1, pre_tanh_reg=1e-3)
+                        std_min=0.1, pre_tanh_reg=1e-3, actor_avg_tau=0.001)
         base.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**base)
 

@@ -10,6 +10,9 @@ One `update(batch)` is one gradient step of the critics and then of the actor:
 3. actor: a ~ pi(.|s) reparameterised; loss mean(alpha log pi(a|s) - min_k mean_i Z_k,i(s, a)); Adam.
 4. targets: theta' <- (1 - tau) theta' + tau theta.
 
+5. (optional, `actor_avg_tau` > 0) the averaged actor: theta_avg <- (1 - r) theta_avg + r theta. It is
+   the policy that evaluations drive (`make_policy(average=True)`); collection uses the current actor.
+
 The learner's side of the collection interface is `add(chunk)` (into the replay) and
 `policy_weights()` (CPU tensors of the actor for collectors, `Policy.load_weights`).
 """
@@ -99,6 +102,10 @@ class QRSAC:
         self.target_critics = copy.deepcopy(self.critics)
         for p in self.target_critics.parameters():
             p.requires_grad_(False)
+        self.avg_actor = copy.deepcopy(self.actor) if cfg.actor_avg_tau > 0 else None
+        if self.avg_actor is not None:
+            for p in self.avg_actor.parameters():
+                p.requires_grad_(False)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr)
         self.taus = L.midpoint_taus(cfg.n_quantiles, device=self.device)
@@ -112,14 +119,25 @@ class QRSAC:
                 "total_trained": count_parameters(self.actor) + count_parameters(self.critics)}
 
     # ---- the collection interface ----
-    def policy_weights(self) -> dict[str, torch.Tensor]:
-        """The actor's weights as CPU tensors (for `Policy.load_weights` on a collector)."""
-        return {k: v.detach().to("cpu", copy=True) for k, v in self.actor.state_dict().items()}
+    def policy_weights(self, average: bool = False) -> dict[str, torch.Tensor]:
+        """The actor's weights as CPU tensors (for `Policy.load_weights` on a collector).
 
-    def make_policy(self, device: str = "cpu", seed: int | None = None) -> Policy:
+        average: the averaged actor's instead (the evaluated policy; the current actor's when the
+        learner keeps no average)."""
+        actor = self.avg_actor if average and self.avg_actor is not None else self.actor
+        return {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
+
+    def make_policy(self, device: str = "cpu", seed: int | None = None, average: bool = False) -> Policy:
+        """A `Policy` with the current actor, or with the averaged one (`average=True`, what is evaluated)."""
         pol = Policy(self.cfg, self.obs_shapes, self.proprio_names, device, seed)
-        pol.load_weights(self.policy_weights())
+        pol.load_weights(self.policy_weights(average))
         return pol
+
+    def set_lr_scale(self, scale: float) -> None:
+        """Set both learning rates to `scale` times the configured ones (a schedule's current value)."""
+        for opt, base in ((self.actor_opt, self.cfg.actor_lr), (self.critic_opt, self.cfg.critic_lr)):
+            for group in opt.param_groups:
+                group["lr"] = base * scale
 
     # ---- learning ----
     def _batch_to_device(self, batch: dict):
@@ -167,8 +185,10 @@ class QRSAC:
         self.actor_opt.step()
         for p in self.critics.parameters():
             p.requires_grad_(True)
-        # 4. targets
+        # 4. targets (and 5. the averaged actor)
         _polyak(self.target_critics, self.critics, cfg.tau)
+        if self.avg_actor is not None:
+            _polyak(self.avg_actor, self.actor, cfg.actor_avg_tau)
         self.grad_steps += 1
         with torch.no_grad():
             spread = (z1[:, -1] - z1[:, 0]).mean()
@@ -186,7 +206,8 @@ class QRSAC:
         return {"actor": self.actor.state_dict(), "critics": self.critics.state_dict(),
                 "target_critics": self.target_critics.state_dict(), "actor_opt": self.actor_opt.state_dict(),
                 "critic_opt": self.critic_opt.state_dict(), "grad_steps": self.grad_steps,
-                "generator": self.generator.get_state()}
+                "generator": self.generator.get_state(),
+                **({"avg_actor": self.avg_actor.state_dict()} if self.avg_actor is not None else {})}
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
@@ -195,6 +216,8 @@ class QRSAC:
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.grad_steps = int(state["grad_steps"])
+        if self.avg_actor is not None:   # a checkpoint from before the average existed starts it at the actor
+            self.avg_actor.load_state_dict(state.get("avg_actor", state["actor"]))
         if "generator" in state:
             try:
                 self.generator.set_state(state["generator"].cpu() if hasattr(state["generator"], "cpu") else state["generator"])

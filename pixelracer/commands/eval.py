@@ -15,16 +15,20 @@ def add_parser(sub) -> None:
     p.add_argument("--laps", type=int, default=10, help="flying laps (default 10)")
     p.add_argument("--max-lap-s", type=float, default=300.0, help="a lap longer than this ends the run (s)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--weights", choices=("average", "current"), default="average",
+                   help="average: the averaged actor the run's evaluations drove (the current actor when the run "
+                        "kept none); current: the actor as last trained (default: average)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, seed: int = 0) -> dict:
+def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, seed: int = 0,
+                        weights: str = "average") -> dict:
     from ..train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
     from ..train.evaluate import compare, flying_laps, reference_times
     if laps < 1:
         raise ValueError(f"--laps must be >= 1, got {laps}")
-    policy, ck = policy_from_checkpoint(path)
+    policy, ck = policy_from_checkpoint(path, weights=weights)
     env_d = dict(ck["env_config"])
     env_cfg = env_config_from_checkpoint(ck)
     res = flying_laps(env_cfg, policy.driver(deterministic=True), laps, max_lap_s, seed=seed)
@@ -32,6 +36,7 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
     state = ck.get("train_state", {})
     return {
         "checkpoint": path, "agent": ck["agent_config"]["variant"], "preset": ck["agent_config"]["preset"],
+        "weights": policy.weights,
         "task": {"scenario": env_cfg.scenario, **env_cfg.resolved()},
         "trained": {k: state.get(k) for k in ("epoch", "env_steps", "grad_steps", "wall_s")},
         "laps_requested": laps, "lap_times_s": res["lap_times"], "valid": res["valid"],
@@ -44,11 +49,11 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
 
 
 def run(args: argparse.Namespace) -> int:
-    out = evaluate_checkpoint(args.checkpoint, args.laps, args.max_lap_s, args.seed)
+    out = evaluate_checkpoint(args.checkpoint, args.laps, args.max_lap_s, args.seed, args.weights)
     if args.json:
         print(json.dumps(out, indent=2, default=str))
         return 0
-    print(f"{out['agent']} / {out['preset']} on {out['task']}")
+    print(f"{out['agent']} / {out['preset']} ({out['weights']} actor) on {out['task']}")
     print(f"laps: {out['laps_completed']} of {out['laps_requested']} completed, {out['valid_laps']} valid "
           f"(stopped: {out['stop_reason']}; progress {out['progress_m'] or 0:.0f} m)")
     for i, (t, v) in enumerate(zip(out["lap_times_s"], out["valid"]), 1):

@@ -86,7 +86,7 @@ def _row(t, dz, a1, a2, b1, b2, cy, fy):
     return cy - fy * yc / zc
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, _nrt=False)
 def _grid(grid, gmeta, length, x, y):
     x0, y0, cell = gmeta[0], gmeta[1], gmeta[2]
     gw, gh = int(gmeta[3]), int(gmeta[4])
@@ -161,7 +161,7 @@ def _lamp_pool(s):
     return 0.12 + 0.45 * math.exp(-d * d / 140.0)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, _nrt=False)
 def _light(T, i, sky_vis, diffuse, up, s, t, tu, light, prm, inside, lamp_ok=True):
     """Light colour reaching a surface: ambient + sun + lamps + headlights (+ tunnel lamps)."""
     r = sky_vis * (light[L_AMB] * up + light[L_SUNC] * diffuse)
@@ -218,7 +218,7 @@ def _region_color(reg, s, n, ws, wn, fw, run, forest, terrain):
     return 0.30 * (1 - forest) + 0.11 * forest, 0.50 * (1 - forest) + 0.25 * forest, 0.18 * (1 - forest) + 0.09 * forest
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, _nrt=False)
 def _ground_albedo(T, i, j, f, s, n, ws, wn, forest, terrain, length):
     """Box-filtered albedo of the ground at (s, n) for a footprint ws x wn (m)."""
     sd = 0 if n >= 0.0 else 1
@@ -300,7 +300,7 @@ def _curtain_top(typ, H, s, ws, sd, seed):
     return H
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, _nrt=False)
 def _curtain_albedo(typ, s, hm, top, ws, sd, seed, light):
     """Albedo (r, g, b) and emission (er, eg, eb) of a curtain at height hm (m) above its foot."""
     er = 0.0
@@ -387,7 +387,7 @@ def _curtain_albedo(typ, s, hm, top, ws, sd, seed, light):
     return 0.5, 0.5, 0.5, er, eg, eb
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, _nrt=False)
 def _box_albedo(typ, param, fr, face, light):
     if typ == X_BOARD:
         if not face:
@@ -423,7 +423,7 @@ def _box_albedo(typ, param, fr, face, light):
     return 0.5, 0.5, 0.5, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=True, _nrt=False)
 def _fog(r, g, b, t, light):
     x = t * light[L_FOGINV]
     e = 1.0 / (1.0 + x + 0.5 * x * x + 0.1667 * x * x * x)

@@ -41,13 +41,24 @@ def load_checkpoint(path: str, map_location="cpu") -> dict:
     return ck
 
 
-def policy_from_checkpoint(path: str, device: str = "cpu"):
-    """(Policy, checkpoint dict): the trained actor ready to drive."""
+WEIGHTS = ("average", "current")
+
+
+def policy_from_checkpoint(path: str, device: str = "cpu", weights: str = "average"):
+    """(Policy, checkpoint dict): the trained actor ready to drive.
+
+    weights: `average` (the averaged actor, the policy the run's evaluations drove; the current actor
+    when the run kept no average) or `current` (the actor as last trained). The policy's `weights`
+    attribute says which one was loaded."""
     from ..agent import AgentConfig, Policy
+    if weights not in WEIGHTS:
+        raise ValueError(f"unknown weights {weights!r}; allowed: {', '.join(WEIGHTS)}")
     ck = load_checkpoint(path)
-    cfg = AgentConfig(**ck["agent_config"])
+    cfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
     pol = Policy(cfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"), device)
-    pol.load_weights(ck["learner"]["actor"])
+    use_avg = weights == "average" and "avg_actor" in ck["learner"]
+    pol.load_weights(ck["learner"]["avg_actor" if use_avg else "actor"])
+    pol.weights = "average" if use_avg else "current"
     return pol, ck
 
 

@@ -36,6 +36,11 @@ class TrainConfig:
     actor_lr: float | None = _f(None, "actor learning rate (default: the preset's)")
     critic_lr: float | None = _f(None, "critic learning rate (default: the preset's)")
     std_min: float | None = _f(None, "lower bound of the policy's scale (default: the preset's)")
+    actor_avg_tau: float | None = _f(None, "rate of the averaged actor that evaluations drive, 0: evaluate the "
+                                           "current actor (default: the preset's, 0 paper / 0.001 compact)")
+    lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
+                              "of --hours (1: constant, the paper)")
+    lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
     # schedule
     hours: float = _f(0.0, "wall-clock budget in hours (0: none)")
     epochs: int = _f(0, "stop after this many epochs (0: none)")
@@ -94,6 +99,12 @@ class TrainConfig:
             raise ValueError(f"warmup_noise must be >= 0, got {self.warmup_noise}")
         if self.workers > 0 and self.warmup_driver != "random":
             raise ValueError("--warmup-driver builtin runs in the single-process loop only (use --workers 0)")
+        if not 0.0 < self.lr_final <= 1.0:
+            raise ValueError(f"lr_final must lie in (0, 1], got {self.lr_final}")
+        if self.lr_final < 1.0 and self.hours <= 0:
+            raise ValueError("--lr-final needs a wall-clock budget (--hours) to decay over")
+        if self.lr_decay_start < 0 or (self.lr_final < 1.0 and self.lr_decay_start >= self.hours):
+            raise ValueError(f"lr_decay_start must lie in [0, hours), got {self.lr_decay_start} (hours {self.hours})")
         if not (self.device == "cpu" or self.device.startswith("cuda")):
             raise ValueError(f"device must be cpu, cuda or cuda:N, got {self.device!r}")
 
@@ -104,6 +115,14 @@ class TrainConfig:
             return self.grad_steps_per_epoch
         return 6000 if self.preset == "paper" else 1000
 
+    def lr_scale(self, elapsed_h: float) -> float:
+        """The learning-rate multiplier after `elapsed_h` hours of training (1 until --lr-decay-start,
+        then linear down to --lr-final at --hours)."""
+        if self.lr_final >= 1.0 or elapsed_h <= self.lr_decay_start:
+            return 1.0
+        frac = min(1.0, (elapsed_h - self.lr_decay_start) / (self.hours - self.lr_decay_start))
+        return 1.0 + frac * (self.lr_final - 1.0)
+
     @property
     def uses_image(self) -> bool:
         return self.agent != "privileged" if self.image is None else bool(self.image)
@@ -111,7 +130,7 @@ class TrainConfig:
     def agent_config(self) -> AgentConfig:
         return AgentConfig.from_preset(self.preset, self.agent, distribution=self.distribution,
                                        batch_size=self.batch_size, actor_lr=self.actor_lr, critic_lr=self.critic_lr,
-                                       std_min=self.std_min)
+                                       std_min=self.std_min, actor_avg_tau=self.actor_avg_tau)
 
     def env_config(self):
         from ..env import EnvConfig

@@ -266,6 +266,7 @@ class DistributedTrainer:
         self.grad_debt -= 1.0
         if self.first_grad_t is None:
             self.first_grad_t = time.perf_counter()
+        self.learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - self.start_wall) / 3600.0))
         m = self.learner.update(self.replay.sample(self.agent_cfg.batch_size))
         st["grad_steps"] += 1
         self.run_grad_steps += 1
@@ -318,7 +319,10 @@ class DistributedTrainer:
             st["history"].append(entry)
             if self.cfg.eval_laps > 0:
                 self._publish()                       # the epoch-end weights, for the evaluation
-                self._request_eval(len(st["history"]) - 1, self.weights_ref, self.version)
+                import ray
+                eval_ref = (ray.put(self.learner.policy_weights(average=True)) if self.learner.avg_actor is not None
+                            else self.weights_ref)       # the averaged actor is the evaluated policy
+                self._request_eval(len(st["history"]) - 1, eval_ref, self.version)
             else:
                 self._say(_epoch_line(entry))
             self.writer.flush()

@@ -159,6 +159,7 @@ def train(cfg: TrainConfig) -> dict:
             grad_debt += cfg.utd * chunk_transitions
             while grad_debt >= 1.0:
                 grad_debt -= 1.0
+                learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - start_wall) / 3600.0))
                 m = learner.update(replay.sample(agent_cfg.batch_size))
                 state["grad_steps"] += 1
                 epoch_grad += 1
@@ -215,6 +216,10 @@ def is_new_best(state: dict, entry: dict) -> bool:
     """Whether the epoch's evaluation set a new best valid lap (then recorded in state)."""
     lap = entry.get("eval_best_valid_lap_s")
     best = state.get("best_valid_lap_s")
+    if best is None:   # a run started before best.pt existed: its best so far is in the history
+        earlier = [e.get("eval_best_valid_lap_s") for e in state.get("history", []) if e is not entry]
+        earlier = [t for t in earlier if t is not None]
+        best = min(earlier) if earlier else None
     if lap is None or (best is not None and lap >= best):
         return False
     state["best_valid_lap_s"] = lap
@@ -227,7 +232,7 @@ def end_of_epoch(cfg: TrainConfig, env_cfg, learner: QRSAC, state: dict, writer:
              "wall_s": round(state["wall_s"], 1)}
     if cfg.eval_laps > 0:
         t0 = time.perf_counter()
-        pol = learner.make_policy("cpu")
+        pol = learner.make_policy("cpu", average=True)     # the averaged actor when the agent keeps one
         res = flying_laps(env_cfg, pol.driver(deterministic=True), cfg.eval_laps, cfg.eval_max_lap_s)
         res["eval_seconds"] = time.perf_counter() - t0
         record_eval(entry, res, writer, state["env_steps"], int(state["wall_s"]))
