@@ -122,23 +122,35 @@ def test_critic_gradients_are_clipped():
     assert float(total) <= 1e-3 * 1.0001
 
 
+def test_averaged_actor_rate_is_bias_corrected():
+    from pixelracer.agent.qrsac import avg_actor_rate
+    assert avg_actor_rate(0.25, 1) == 1.0                                  # the first update copies the actor
+    assert avg_actor_rate(0.25, 2) == pytest.approx(0.25 / (1 - 0.75 ** 2))
+    assert avg_actor_rate(0.001, 100_000) == pytest.approx(0.001)          # a plain Polyak average later
+
+
 def test_averaged_actor_is_a_polyak_average_and_learning_rates_scale():
+    from pixelracer.agent.qrsac import avg_actor_rate
     cfg = AgentConfig.from_preset("compact", "privileged", batch_size=8, actor_avg_tau=0.25)
     learner = QRSAC(cfg, SHAPES, seed=0)
     obs = {k: v.numpy() for k, v in _obs(8, ("proprio", "course")).items()}
     batch = {"obs": obs, "next_obs": obs, "action": np.zeros((8, 2), np.float32),
              "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}
-    avg0 = {k: v.clone() for k, v in learner.avg_actor.state_dict().items()}
     learner.set_lr_scale(0.5)
     assert learner.actor_opt.param_groups[0]["lr"] == pytest.approx(0.5 * cfg.actor_lr)
     assert learner.critic_opt.param_groups[0]["lr"] == pytest.approx(0.5 * cfg.critic_lr)
     learner.update(batch)
+    floats = [k for k, v in learner.actor.state_dict().items() if v.dtype.is_floating_point]
+    first = {k: v.clone() for k, v in learner.actor.state_dict().items()}
+    assert all(torch.equal(learner.avg_actor.state_dict()[k], first[k]) for k in floats)
+    learner.update(batch)
     cur = learner.actor.state_dict()
+    rate = avg_actor_rate(0.25, 2)
     moved = False
-    for k, v in learner.avg_actor.state_dict().items():
-        if v.dtype.is_floating_point:
-            assert torch.allclose(v, 0.75 * avg0[k] + 0.25 * cur[k], atol=1e-6)
-            moved |= not torch.equal(v, cur[k])
+    for k in floats:
+        v = learner.avg_actor.state_dict()[k]
+        assert torch.allclose(v, first[k] + rate * (cur[k] - first[k]), atol=1e-6)
+        moved |= not torch.equal(v, cur[k])
     assert moved                                                   # the average lags the actor
     avg_w, cur_w = learner.policy_weights(average=True), learner.policy_weights()
     assert any(not torch.equal(avg_w[k], cur_w[k]) for k in avg_w)

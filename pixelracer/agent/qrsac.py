@@ -10,7 +10,8 @@ One `update(batch)` is one gradient step of the critics and then of the actor:
 3. actor: a ~ pi(.|s) reparameterised; loss mean(alpha log pi(a|s) - min_k mean_i Z_k,i(s, a)); Adam.
 4. targets: theta' <- (1 - tau) theta' + tau theta.
 
-5. (optional, `actor_avg_tau` > 0) the averaged actor: theta_avg <- (1 - r) theta_avg + r theta. It is
+5. (optional, `actor_avg_tau` = r > 0) the averaged actor: theta_avg <- theta_avg + r_k (theta - theta_avg)
+   with the bias-corrected rate r_k = r / (1 - (1 - r)^k) at update k (`avg_actor_rate`). It is
    the policy that evaluations drive (`make_policy(average=True)`); collection uses the current actor.
 
 The learner's side of the collection interface is `add(chunk)` (into the replay) and
@@ -74,6 +75,16 @@ class Policy:
         def drive(obs: dict[str, np.ndarray]) -> np.ndarray:
             return self.act({k: np.asarray(obs[k])[None] for k in self.keys}, deterministic)[0]
         return drive
+
+
+def avg_actor_rate(r: float, k: int) -> float:
+    """The averaged actor's step size at its k-th update (k >= 1): r / (1 - (1 - r)^k).
+
+    This is an exponential moving average with Adam-style bias correction: the average weighs the
+    actors of steps 1..k by (1 - r)^(k - j), normalised, and gives the initial (random) actor no
+    weight. The rate is 1 at the first update and falls to r (a plain Polyak average) after a few
+    times 1/r updates, so a short run's average is not dragged back toward the initial weights."""
+    return min(1.0, r / (1.0 - (1.0 - r) ** k))
 
 
 def _polyak(target: nn.Module, source: nn.Module, tau: float) -> None:
@@ -188,7 +199,7 @@ class QRSAC:
         # 4. targets (and 5. the averaged actor)
         _polyak(self.target_critics, self.critics, cfg.tau)
         if self.avg_actor is not None:
-            _polyak(self.avg_actor, self.actor, cfg.actor_avg_tau)
+            _polyak(self.avg_actor, self.actor, avg_actor_rate(cfg.actor_avg_tau, self.grad_steps + 1))
         self.grad_steps += 1
         with torch.no_grad():
             spread = (z1[:, -1] - z1[:, 0]).mean()
