@@ -23,13 +23,16 @@ def main() -> None:
     p.add_argument("-o", "--out", default="benchmarks/training.png")
     p.add_argument("--builtin-ai", type=float, default=None, help="built-in AI best lap (s), drawn as a line")
     p.add_argument("--reference", type=float, default=None, help="reference lap (s), drawn as a line")
+    p.add_argument("--x", choices=("wall", "grad"), default="wall",
+                   help="horizontal axis: wall-clock minutes (default) or thousands of gradient steps "
+                        "(compares runs on machines of different speed)")
     a = p.parse_args()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for run in a.runs:
         with open(os.path.join(run, "history.json")) as f:
             hist = json.load(f)["history"]
         label = os.path.basename(os.path.normpath(run))
-        t = [h["wall_s"] / 60 for h in hist]
+        t = [h["wall_s"] / 60 if a.x == "wall" else h["grad_steps"] / 1000 for h in hist]
         laps = [h.get("eval_best_valid_lap_s") for h in hist]
         ax1.plot([x for x, y in zip(t, laps) if y is not None], [y for y in laps if y is not None], "o-", label=label)
         ax2.plot(t, [h.get("eval_progress_m", 0) for h in hist], "o-", label=label)
@@ -38,7 +41,7 @@ def main() -> None:
             ax1.axhline(v, color="k", linestyle=style, label=name)
     ax1.set_ylabel("best valid flying lap (s)")
     ax2.set_ylabel("evaluation progress (m)")
-    ax2.set_xlabel("wall-clock time (min)")
+    ax2.set_xlabel("wall-clock time (min)" if a.x == "wall" else "gradient steps (thousands)")
     ax1.legend()
     ax2.legend()
     fig.tight_layout()

@@ -115,6 +115,7 @@ def test_cli_train_eval_and_errors(tmp_path, capsys):
     ev = json.loads(capsys.readouterr().out)
     assert ev["agent"] == "privileged" and ev["laps_requested"] == 1 and "reference" in ev
     assert "valid_laps" in ev and "best_valid_lap_s" in ev and "protocol" in ev
+    assert len(ev["off_course_s"]) == len(ev["wall_contact_s"]) == ev["laps_completed"]
     assert main(["eval", "--checkpoint", str(tmp_path / "nothing.pt")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "none"), "--resume"]) == 2

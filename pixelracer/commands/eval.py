@@ -40,6 +40,8 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
         "task": {"scenario": env_cfg.scenario, **env_cfg.resolved()},
         "trained": {k: state.get(k) for k in ("epoch", "env_steps", "grad_steps", "wall_s")},
         "laps_requested": laps, "lap_times_s": res["lap_times"], "valid": res["valid"],
+        # per lap: seconds with the car off the course and in wall contact (why a lap is invalid)
+        "off_course_s": res.get("off_course_s"), "wall_contact_s": res.get("wall_s"),
         "laps_completed": res["laps_completed"], "valid_laps": res["valid_laps"],
         "best_valid_lap_s": res["best_valid_lap_s"], "mean_valid_lap_s": res["mean_valid_lap_s"],
         "std_valid_lap_s": res["std_valid_lap_s"], "progress_m": res.get("progress_m"),
@@ -56,8 +58,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"{out['agent']} / {out['preset']} ({out['weights']} actor) on {out['task']}")
     print(f"laps: {out['laps_completed']} of {out['laps_requested']} completed, {out['valid_laps']} valid "
           f"(stopped: {out['stop_reason']}; progress {out['progress_m'] or 0:.0f} m)")
+    off, wall = out.get("off_course_s") or [], out.get("wall_contact_s") or []
     for i, (t, v) in enumerate(zip(out["lap_times_s"], out["valid"]), 1):
-        print(f"  lap {i:2d}: {t:8.3f} s {'valid' if v else 'INVALID'}")
+        why = ""
+        if not v and i <= min(len(off), len(wall)):
+            why = f" (off course {off[i - 1]:.2f} s, wall contact {wall[i - 1]:.2f} s)"
+        print(f"  lap {i:2d}: {t:8.3f} s {'valid' if v else 'INVALID'}{why}")
     if out["best_valid_lap_s"] is not None:
         print(f"best valid lap {out['best_valid_lap_s']:.3f} s; mean {out['mean_valid_lap_s']:.3f} "
               f"+- {out['std_valid_lap_s']:.3f} s")
