@@ -1,7 +1,8 @@
-"""Plot evaluation curves over wall-clock time from run folders (their history.json).
+"""Plot evaluation curves over wall-clock time from run folders (their history.json) or history files.
 
     python benchmarks/plot_training.py runs/monza_privileged runs/monza_vision -o benchmarks/monza_training.png
         [--builtin-ai S] [--reference S]
+    python benchmarks/plot_training.py benchmarks/monza_r2_vision_history.json ...   # committed histories
 
 Top: the best valid flying lap of each epoch's evaluation (s); bottom: the evaluation's progress (m).
 """
@@ -19,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+")
+    p.add_argument("runs", nargs="+", help="run folders, or history files (*_history.json, history.json)")
     p.add_argument("-o", "--out", default="benchmarks/training.png")
     p.add_argument("--builtin-ai", type=float, default=None, help="built-in AI best lap (s), drawn as a line")
     p.add_argument("--reference", type=float, default=None, help="reference lap (s), drawn as a line")
@@ -29,9 +30,12 @@ def main() -> None:
     a = p.parse_args()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for run in a.runs:
-        with open(os.path.join(run, "history.json")) as f:
+        path = run if os.path.isfile(run) else os.path.join(run, "history.json")
+        with open(path) as f:
             hist = json.load(f)["history"]
         label = os.path.basename(os.path.normpath(run))
+        if os.path.isfile(run):
+            label = label.removesuffix(".json").removesuffix("_history").removesuffix("history").rstrip("_") or run
         t = [h["wall_s"] / 60 if a.x == "wall" else h["grad_steps"] / 1000 for h in hist]
         laps = [h.get("eval_best_valid_lap_s") for h in hist]
         ax1.plot([x for x, y in zip(t, laps) if y is not None], [y for y in laps if y is not None], "o-", label=label)

@@ -19,6 +19,7 @@ def test_bench_sim_prints_json(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["car_steps_per_s"] > 0 and data["single_car_steps_per_s"] > 0
     assert data["machine"]["cores"] >= 1
+    assert data["machine"]["cpu"] and data["machine"]["arch"]  # the CPU model names the machine
 
 
 def test_unknown_track_is_a_clear_cli_error(capsys):

@@ -229,3 +229,27 @@ def test_min_time_refinement_is_faster_and_stays_inside_the_limits():
     assert res.evaluations > 30
     assert np.all(fast.line.n >= fast.line.n_min - 1e-12) and np.all(fast.line.n <= fast.line.n_max + 1e-12)
     assert line_inside_limits(ref.track, fast.line, 0.5 * float(ref.car.params[8]))
+
+
+def test_lap_book_records_where_the_car_left_the_course():
+    """Scripted counters: off-course time in the out-lap is dropped; each lap lists its stretches."""
+    from pixelracer.env.flying_lap import _LapBook
+
+    def info(s, off, wall, laps, timing):
+        return {"s": s, "off_course_time": off, "wall_time": wall, "lap_count": laps,
+                "current_lap_time": 1.0 if timing else None}
+
+    book = _LapBook(info(900.0, 0.0, 0.0, 0, False))
+    steps = [info(950.0, 0.1, 0.0, 0, False),     # out-lap: off course, not counted
+             info(5.0, 0.1, 0.0, 0, True),        # the line: timing starts
+             info(100.0, 0.2, 0.0, 0, True), info(110.0, 0.3, 0.0, 0, True), info(120.0, 0.3, 0.0, 0, True),
+             info(400.0, 0.4, 0.0, 0, True),      # a second, one-step excursion
+             info(500.0, 0.4, 0.1, 0, True),      # wall contact
+             info(3.0, 0.4, 0.2, 1, True),        # wall contact in the crossing step: both laps
+             info(50.0, 0.4, 0.2, 1, True)]
+    for i in steps:
+        book.update(i)
+    assert book.off == pytest.approx([0.3, 0.0])
+    assert book.off_at == [[[100.0, 110.0], [400.0, 400.0]], []]
+    assert book.wall == pytest.approx([0.2, 0.1])
+    assert book.wall_at == [[[500.0, 3.0]], [[3.0, 3.0]]]

@@ -88,6 +88,14 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
     assert os.path.isfile(os.path.join(out, "best.pt")) == any_valid
 
 
+def test_a_resume_without_the_saved_replay_refills_it_before_learning():
+    from pixelracer.train.loop import learning_starts
+    assert learning_starts(256, 300_000, 40_000, resumed_without_replay=False) == 256
+    assert learning_starts(256, 300_000, 40_000, resumed_without_replay=True) == 40_000
+    assert learning_starts(256, 10_000, 40_000, resumed_without_replay=True) == 10_000    # capped by capacity
+    assert learning_starts(256, 300_000, 0, resumed_without_replay=True) == 256          # at least a batch
+
+
 def test_resume_restores_the_learner_exactly(tmp_path):
     out = str(tmp_path / "run")
     train(TrainConfig(**TINY, epochs=1, out=out))
@@ -116,6 +124,7 @@ def test_cli_train_eval_and_errors(tmp_path, capsys):
     assert ev["agent"] == "privileged" and ev["laps_requested"] == 1 and "reference" in ev
     assert "valid_laps" in ev and "best_valid_lap_s" in ev and "protocol" in ev
     assert len(ev["off_course_s"]) == len(ev["wall_contact_s"]) == ev["laps_completed"]
+    assert len(ev["off_course_at_m"]) == len(ev["wall_contact_at_m"]) == ev["laps_completed"]
     assert main(["eval", "--checkpoint", str(tmp_path / "nothing.pt")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "none"), "--resume"]) == 2

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import json
 import platform
 
@@ -20,10 +21,32 @@ def add_parser(sub) -> None:
         bp.set_defaults(func=_runner(mod))
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else what `platform` knows (often only the architecture).
+
+    Benchmark figures of this project's machines differ 3-4x between CPU models, so every result names it.
+    """
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def machine_info() -> dict:
+    """What a benchmark's figures depend on: CPU model and architecture, cores, Python, torch/numba versions."""
     import os
-    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+    info = {"cpu": cpu_model(), "arch": platform.machine(), "cores": os.cpu_count(),
             "python": platform.python_version(), "platform": platform.platform()}
+    for pkg in ("numba", "torch"):
+        try:
+            info[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return info
 
 
 def _runner(mod):

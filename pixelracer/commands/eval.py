@@ -42,12 +42,21 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
         "laps_requested": laps, "lap_times_s": res["lap_times"], "valid": res["valid"],
         # per lap: seconds with the car off the course and in wall contact (why a lap is invalid)
         "off_course_s": res.get("off_course_s"), "wall_contact_s": res.get("wall_s"),
+        # ... and where: per lap, the stretches [from, to] in metres from the line
+        "off_course_at_m": res.get("off_course_at"), "wall_contact_at_m": res.get("wall_at"),
         "laps_completed": res["laps_completed"], "valid_laps": res["valid_laps"],
         "best_valid_lap_s": res["best_valid_lap_s"], "mean_valid_lap_s": res["mean_valid_lap_s"],
         "std_valid_lap_s": res["std_valid_lap_s"], "progress_m": res.get("progress_m"),
         "stop_reason": res.get("stop_reason"), "protocol": res.get("protocol"),
         "reference": ref, **compare(res, ref),
     }
+
+
+def _stretches(per_lap: list | None, lap: int, label: str = "") -> list[str]:
+    """'1,234-1,262 m' for each stretch of lap `lap` (1-based) in a per-lap list of [from, to]."""
+    if not per_lap or lap > len(per_lap):
+        return []
+    return [f"{label}{a:,.0f}-{b:,.0f} m" if b != a else f"{label}{a:,.0f} m" for a, b in per_lap[lap - 1]]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
     for i, (t, v) in enumerate(zip(out["lap_times_s"], out["valid"]), 1):
         why = ""
         if not v and i <= min(len(off), len(wall)):
-            why = f" (off course {off[i - 1]:.2f} s, wall contact {wall[i - 1]:.2f} s)"
+            why = f" (off course {off[i - 1]:.2f} s, wall contact {wall[i - 1]:.2f} s"
+            where = _stretches(out.get("off_course_at_m"), i) + _stretches(out.get("wall_contact_at_m"), i, "wall ")
+            why += f"; at {', '.join(where)})" if where else ")"
         print(f"  lap {i:2d}: {t:8.3f} s {'valid' if v else 'INVALID'}{why}")
     if out["best_valid_lap_s"] is not None:
         print(f"best valid lap {out['best_valid_lap_s']:.3f} s; mean {out['mean_valid_lap_s']:.3f} "

@@ -99,6 +99,10 @@ class FlyingLapResult:
     completed: bool
     elapsed_s: float
     trace: dict[str, np.ndarray] | None = None
+    off_course_at: list[list[list[float]]] = field(default_factory=list)
+    """per lap, the stretches [s_from, s_to] (m from the line) where the car was off course"""
+    wall_at: list[list[list[float]]] = field(default_factory=list)
+    """per lap, the stretches [s_from, s_to] (m) with wall contact"""
 
     @property
     def valid_laps(self) -> list[float]:
@@ -111,7 +115,8 @@ class FlyingLapResult:
 
     def to_dict(self) -> dict:
         return {"lap_times_s": self.lap_times, "valid": self.valid, "sector_times_s": self.sector_times,
-                "off_course_s": self.off_course_s, "wall_s": self.wall_s, "completed": self.completed,
+                "off_course_s": self.off_course_s, "wall_s": self.wall_s, "off_course_at": self.off_course_at,
+                "wall_at": self.wall_at, "completed": self.completed,
                 "best_lap_s": self.best_lap, "elapsed_s": self.elapsed_s}
 
 
@@ -142,30 +147,54 @@ def _as_driver(driver) -> Driver:
 
 
 class _LapBook:
-    """Per-lap off-course and wall-contact accounting from the env's cumulative counters."""
+    """Per-lap off-course and wall-contact accounting from the env's cumulative counters.
+
+    Besides the seconds, it keeps where they happened: per lap, the stretches [s_from, s_to] (metres
+    from the line) of consecutive control steps with off-course (or wall-contact) time.
+    """
 
     def __init__(self, info: dict):
         self.laps_seen = info["lap_count"]
         self.timing = info["current_lap_time"] is not None
         self.off = [0.0]
         self.wall = [0.0]
+        self.off_at: list[list[list[float]]] = [[]]
+        self.wall_at: list[list[list[float]]] = [[]]
+        self._was_off = self._was_wall = False
         self.prev_off, self.prev_wall = info["off_course_time"], info["wall_time"]
+
+    @staticmethod
+    def _mark(stretches: list[list[float]], hit: bool, was: bool, s: float) -> bool:
+        if hit:
+            if was and stretches:
+                stretches[-1][1] = s
+            else:
+                stretches.append([s, s])
+        return hit
 
     def update(self, info: dict) -> None:
         d_off = info["off_course_time"] - self.prev_off
         d_wall = info["wall_time"] - self.prev_wall
         self.prev_off, self.prev_wall = info["off_course_time"], info["wall_time"]
+        s = round(float(info["s"]), 1)
         self.off[-1] += d_off
         self.wall[-1] += d_wall
+        self._was_off = self._mark(self.off_at[-1], d_off > 0.0, self._was_off, s)
+        self._was_wall = self._mark(self.wall_at[-1], d_wall > 0.0, self._was_wall, s)
         new = info["lap_count"] - self.laps_seen
         started = not self.timing and info["current_lap_time"] is not None
         if started:  # the out-lap ended: its counts are not a lap's
             self.off[-1], self.wall[-1] = 0.0, d_wall
+            self.off_at[-1], self.wall_at[-1] = [], ([[s, s]] if d_wall > 0.0 else [])
+            self._was_off = False
             self.timing = True
             new = max(new, 0)
         for _ in range(new):
             self.off.append(0.0)
             self.wall.append(d_wall)  # a contact in the crossing step marks both laps
+            self.off_at.append([])
+            self.wall_at.append([[s, s]] if d_wall > 0.0 else [])
+            self._was_off = False
         self.laps_seen = info["lap_count"]
 
 
@@ -213,4 +242,5 @@ def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, reco
                            sector_times=[[float(x) for x in s] for s in info["sector_times"][:n]],
                            off_course_s=[float(x) for x in book.off[:n]], wall_s=[float(x) for x in walls],
                            completed=completed, elapsed_s=t,
-                           trace={k: np.asarray(v) for k, v in trace.items()} if record else None)
+                           trace={k: np.asarray(v) for k, v in trace.items()} if record else None,
+                           off_course_at=book.off_at[:n], wall_at=book.wall_at[:n])

@@ -49,7 +49,7 @@ from ..agent import QRSAC, SequenceReplay, capacity_for_budget, check_fits, need
 from ..agent.replay import obs_specs_from_space
 from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
 from .config import TrainConfig
-from .loop import _epoch_line, _progress, _Writer, end_of_epoch, prepare_run_folder, record_eval
+from .loop import _epoch_line, _progress, _Writer, end_of_epoch, learning_starts, prepare_run_folder, record_eval
 from .workers import eval_actor_class, rollout_actor_class
 
 log = logging.getLogger("pixelracer.train.distributed")
@@ -133,6 +133,7 @@ class DistributedTrainer:
                                      seed=cfg.seed, check_memory=False)
         self.state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": [],
                       "worker_restarts": 0, "eval_restarts": 0}
+        replay_restored = False
         if cfg.resume:
             ck = load_checkpoint(self.last_path, map_location=cfg.device)
             self.learner.load_state_dict(ck["learner"])
@@ -142,6 +143,9 @@ class DistributedTrainer:
             rp = os.path.join(cfg.out, "replay.npz")
             if os.path.isfile(rp):
                 self.replay.load(rp)
+                replay_restored = True
+        self.min_replay = learning_starts(self.agent_cfg.batch_size, self.replay.capacity, cfg.warmup_steps,
+                                          cfg.resume and not replay_restored)
         resolved = cfg.resolved()
         resolved["replay"] = {"capacity": self.replay.capacity, "gb": self.replay.nbytes() / 1e9,
                               "streams": self.replay.S}
@@ -256,7 +260,7 @@ class DistributedTrainer:
             lag = st["grad_steps"] - int(res["version"])
             self.lags.append(lag)
             self.win_lags.append(lag)
-            if len(self.replay) >= self.agent_cfg.batch_size:
+            if len(self.replay) >= self.min_replay:
                 self.grad_debt += cfg.utd * n
 
     # ------------------------------------------------------------------ learning

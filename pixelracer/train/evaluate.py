@@ -67,6 +67,7 @@ def _from_project(proto, env_cfg, driver, laps, max_lap_s) -> dict:
     res = proto.run_flying_laps(env, proto.policy_driver(driver), protocol, on_step=on_step)
     out = {"lap_times": list(res.lap_times), "valid": list(res.valid), "sector_times": list(res.sector_times),
            "off_course_s": [float(x) for x in res.off_course_s], "wall_s": [float(x) for x in res.wall_s],
+           "off_course_at": res.off_course_at, "wall_at": res.wall_at,
            "progress_m": float(seen["last"] - (seen["first"] or 0.0)), "return": env.total,
            "steps": int(round(res.elapsed_s * 10)), "sim_seconds": float(res.elapsed_s),
            "stop_reason": "laps done" if res.completed else "lap limit or episode end",

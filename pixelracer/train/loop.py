@@ -27,6 +27,18 @@ from .config import TrainConfig
 from .evaluate import flying_laps
 
 
+def learning_starts(batch_size: int, capacity: int, warmup_steps: int, resumed_without_replay: bool) -> int:
+    """Transitions the replay must hold before gradient steps (re)start.
+
+    Normally one batch. A run resumed without its saved replay refills it with the current policy
+    first, up to the warm-up size (capped by the capacity): learning on a few hundred fresh on-policy
+    transitions would overfit them and can undo what the checkpoint had learned.
+    """
+    if not resumed_without_replay:
+        return batch_size
+    return max(batch_size, min(warmup_steps, capacity))
+
+
 class _Writer:
     """TensorBoard when installed, else nothing."""
 
@@ -100,6 +112,7 @@ def train(cfg: TrainConfig) -> dict:
     policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
     collector = Collector(env, policy, keys, seed=cfg.seed)
     state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
+    replay_restored = False
     if cfg.resume:
         ck = load_checkpoint(last_path, map_location=cfg.device)
         learner.load_state_dict(ck["learner"])
@@ -107,6 +120,9 @@ def train(cfg: TrainConfig) -> dict:
         rp = os.path.join(cfg.out, "replay.npz")
         if os.path.isfile(rp):
             replay.load(rp)
+            replay_restored = True
+    min_replay = learning_starts(agent_cfg.batch_size, replay.capacity, cfg.warmup_steps,
+                                 cfg.resume and not replay_restored)
     collector.set_weights(learner.policy_weights())
     demo = None
     if cfg.warmup_driver == "builtin" and state["env_steps"] < cfg.warmup_steps:
@@ -154,7 +170,7 @@ def train(cfg: TrainConfig) -> dict:
             for ret, ln in zip(chunk.episode_returns, chunk.episode_lengths):
                 writer.scalar("collect/episode_return", ret, state["env_steps"])
                 writer.scalar("collect/episode_length", ln, state["env_steps"])
-            if warm or len(replay) < agent_cfg.batch_size:
+            if warm or len(replay) < min_replay:
                 continue
             grad_debt += cfg.utd * chunk_transitions
             while grad_debt >= 1.0:
