@@ -126,6 +126,7 @@ def test_builtin_ai_completes_a_valid_lap_of_the_oval(oval_ref):
     assert res.completed and len(res.lap_times) == 2
     assert all(res.valid), res.to_dict()
     assert res.wall_s == [0.0, 0.0] and res.off_course_s == [0.0, 0.0]
+    assert res.stop == {"reason": "laps done"} and res.off_course_at == [[], []]
     assert oval_ref.lap_time < res.best_lap < 1.15 * oval_ref.lap_time
 
 
@@ -147,6 +148,8 @@ def test_protocol_a_stopped_car_times_out_without_laps(oval_ref):
     res = run_flying_laps(env, policy_driver(lambda obs: np.array([0.0, -1.0])), protocol)
     assert not res.completed and res.lap_times == [] and res.best_lap is None
     assert res.elapsed_s <= 20.0 + 0.2
+    # it never reached the line: the run ended in the out-lap, on the lap time limit, standing
+    assert res.stop["reason"] == "lap time limit" and res.stop["lap"] == 0 and res.stop["speed_kmh"] < 1.0
 
 
 def test_protocol_wall_contact_invalidates_and_obs_only_policies_work(oval_ref):

@@ -27,6 +27,12 @@ def test_config_defaults_and_errors():
         TrainConfig(agent="vision", image=False)
     r = TrainConfig(agent="privileged").resolved()
     assert r["agent_config"]["n_step"] == 7 and r["env_config"]["image"] is False
+    # reward weights reach the env (default: the paper's 10 and 10)
+    assert TrainConfig().env_config().reward.w_off_course == 10.0
+    rw = TrainConfig(w_off_course=40.0, w_wall=20.0).env_config().reward
+    assert (rw.w_off_course, rw.w_wall, rw.w_steer_change) == (40.0, 20.0, 3.0)
+    with pytest.raises(ValueError, match="w_off_course must be a finite weight >= 0"):
+        TrainConfig(w_off_course=-1.0)
 
 
 def test_learning_rate_schedule():
@@ -125,6 +131,11 @@ def test_cli_train_eval_and_errors(tmp_path, capsys):
     assert "valid_laps" in ev and "best_valid_lap_s" in ev and "protocol" in ev
     assert len(ev["off_course_s"]) == len(ev["wall_contact_s"]) == ev["laps_completed"]
     assert len(ev["off_course_at_m"]) == len(ev["wall_contact_at_m"]) == ev["laps_completed"]
+    # no lap of the oval fits in 5 s: the run ends on the lap time limit, and the text says where
+    assert ev["stop_reason"] == "lap time limit" and ev["stop"]["s_m"] >= 0.0
+    assert main(["eval", "--checkpoint", os.path.join(out, "last.pt"), "--laps", "1", "--max-lap-s", "5"]) == 0
+    text = capsys.readouterr().out
+    assert "laps: 0 of 1 completed" in text and "ended in" in text and "lap time limit (5 s)" in text
     assert main(["eval", "--checkpoint", str(tmp_path / "nothing.pt")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "none"), "--resume"]) == 2

@@ -47,7 +47,7 @@ def evaluate_checkpoint(path: str, laps: int = 10, max_lap_s: float = 300.0, see
         "laps_completed": res["laps_completed"], "valid_laps": res["valid_laps"],
         "best_valid_lap_s": res["best_valid_lap_s"], "mean_valid_lap_s": res["mean_valid_lap_s"],
         "std_valid_lap_s": res["std_valid_lap_s"], "progress_m": res.get("progress_m"),
-        "stop_reason": res.get("stop_reason"), "protocol": res.get("protocol"),
+        "stop_reason": res.get("stop_reason"), "stop": res.get("stop"), "protocol": res.get("protocol"),
         "reference": ref, **compare(res, ref),
     }
 
@@ -75,6 +75,13 @@ def run(args: argparse.Namespace) -> int:
             where = _stretches(out.get("off_course_at_m"), i) + _stretches(out.get("wall_contact_at_m"), i, "wall ")
             why += f"; at {', '.join(where)})" if where else ")"
         print(f"  lap {i:2d}: {t:8.3f} s {'valid' if v else 'INVALID'}{why}")
+    stop = out.get("stop") or {}
+    if stop.get("reason") not in (None, "laps done"):
+        where = _stretches([stop.get("off_course_at") or []], 1) + _stretches([stop.get("wall_at") or []], 1, "wall ")
+        lap = f"timed lap {stop['lap']}" if stop.get("lap") else "the out-lap"
+        print(f"  ended in {lap} at {stop.get('s_m', 0):,.0f} m, {stop.get('speed_kmh', 0):.0f} km/h: {stop['reason']}"
+              + (f" ({stop['lap_limit_s']:.0f} s)" if stop["reason"] == "lap time limit" else "")
+              + (f"; that lap off course / in the wall at {', '.join(where)}" if where else ""))
     if out["best_valid_lap_s"] is not None:
         print(f"best valid lap {out['best_valid_lap_s']:.3f} s; mean {out['mean_valid_lap_s']:.3f} "
               f"+- {out['std_valid_lap_s']:.3f} s")

@@ -99,6 +99,10 @@ class FlyingLapResult:
     completed: bool
     elapsed_s: float
     trace: dict[str, np.ndarray] | None = None
+    stop: dict = field(default_factory=dict)
+    """how the run ended: reason ('laps done', 'lap time limit', 'episode time limit', 'terminated'),
+    and for a run that ended early the lap it ended in (1-based timed lap, 0 the out-lap), the
+    position (s_m), speed and that lap's off-course and wall-contact stretches"""
     off_course_at: list[list[list[float]]] = field(default_factory=list)
     """per lap, the stretches [s_from, s_to] (m from the line) where the car was off course"""
     wall_at: list[list[list[float]]] = field(default_factory=list)
@@ -116,7 +120,7 @@ class FlyingLapResult:
     def to_dict(self) -> dict:
         return {"lap_times_s": self.lap_times, "valid": self.valid, "sector_times_s": self.sector_times,
                 "off_course_s": self.off_course_s, "wall_s": self.wall_s, "off_course_at": self.off_course_at,
-                "wall_at": self.wall_at, "completed": self.completed,
+                "wall_at": self.wall_at, "stop": self.stop, "completed": self.completed,
                 "best_lap_s": self.best_lap, "elapsed_s": self.elapsed_s}
 
 
@@ -236,6 +240,14 @@ def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, reco
         if term or trunc or lap_clock > limit:
             break
     n = min(info["lap_count"], protocol.laps)
+    if completed:
+        stop = {"reason": "laps done"}
+    else:
+        reason = "lap time limit" if lap_clock > limit else ("terminated" if term else "episode time limit")
+        stop = {"reason": reason, "lap": n + 1 if book.timing else 0, "s_m": round(float(info["s"]), 1),
+                "speed_kmh": round(float(info["speed"]) * 3.6, 1), "lap_limit_s": limit,
+                "off_course_at": book.off_at[n] if book.timing and n < len(book.off_at) else [],
+                "wall_at": book.wall_at[n] if book.timing and n < len(book.wall_at) else []}
     walls = book.wall[:n]
     valid = [bool(v) and not (protocol.wall_invalidates and w > 0.0) for v, w in zip(info["lap_valid"][:n], walls)]
     return FlyingLapResult(lap_times=[float(x) for x in info["lap_times"][:n]], valid=valid,
@@ -243,4 +255,4 @@ def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, reco
                            off_course_s=[float(x) for x in book.off[:n]], wall_s=[float(x) for x in walls],
                            completed=completed, elapsed_s=t,
                            trace={k: np.asarray(v) for k, v in trace.items()} if record else None,
-                           off_course_at=book.off_at[:n], wall_at=book.wall_at[:n])
+                           off_course_at=book.off_at[:n], wall_at=book.wall_at[:n], stop=stop)

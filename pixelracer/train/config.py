@@ -28,6 +28,9 @@ class TrainConfig:
     car: str | None = _f(None, "car instead of the scenario's")
     tyre: str | None = _f(None, "tyre compound instead of the scenario's")
     condition: str | None = _f(None, "visual condition instead of the scenario's")
+    w_off_course: float = _f(10.0, "reward weight of the off-course penalty, per second with three tyres off x "
+                                   "speed (the paper's 10)")
+    w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
     # agent
     agent: str = _f("vision", "agent variant: vision | symmetric | privileged", choices=VARIANTS)
     preset: str = _f("compact", "network preset: paper | compact", choices=PRESETS)
@@ -80,6 +83,10 @@ class TrainConfig:
         check_choice("agent variant", self.agent, VARIANTS)
         check_choice("preset", self.preset, PRESETS)
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
+        for name in ("w_off_course", "w_wall"):
+            v = getattr(self, name)
+            if not (v >= 0.0 and v < float("inf")):
+                raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
         if self.hours < 0 or self.epochs < 0:
             raise ValueError("hours and epochs must be >= 0")
         if self.utd <= 0:
@@ -134,8 +141,10 @@ class TrainConfig:
 
     def env_config(self):
         from ..env import EnvConfig
+        from ..env.reward import RewardConfig
+        reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall)
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
-                         condition=self.condition, image=self.uses_image)
+                         condition=self.condition, image=self.uses_image, reward=reward)
 
     def torch_threads(self) -> int:
         if self.threads > 0:
