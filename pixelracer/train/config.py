@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field, fields
 
@@ -85,7 +86,7 @@ class TrainConfig:
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
         for name in ("w_off_course", "w_wall"):
             v = getattr(self, name)
-            if not (v >= 0.0 and v < float("inf")):
+            if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
         if self.hours < 0 or self.epochs < 0:
             raise ValueError("hours and epochs must be >= 0")

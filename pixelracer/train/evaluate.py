@@ -70,7 +70,7 @@ def _from_project(proto, env_cfg, driver, laps, max_lap_s) -> dict:
            "off_course_at": res.off_course_at, "wall_at": res.wall_at,
            "progress_m": float(seen["last"] - (seen["first"] or 0.0)), "return": env.total,
            "steps": int(round(res.elapsed_s * 10)), "sim_seconds": float(res.elapsed_s),
-           "stop_reason": res.stop.get("reason", "laps done" if res.completed else "lap limit or episode end"),
+           "stop_reason": res.stop["reason"],
            "stop": res.stop,
            "protocol": "pixelracer.env.flying_lap"}
     return _summarise(out)
