@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["info", "bench", "render", "train", "eval", "reference", "video"]
+COMMANDS = ["info", "bench", "render", "train", "eval", "reference", "video", "laps"]
 
 
 def build_parser() -> argparse.ArgumentParser:
