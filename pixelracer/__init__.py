@@ -6,10 +6,13 @@ Importing pixelracer registers the Gymnasium ids pixelracer/Monza-v0, Tokyo-v0, 
 __version__ = "0.1.0"
 
 
-def make_vec(scenario="monza", num_envs=16, **kwargs):
-    """A vector env of `num_envs` cars in one batched world; see `pixelracer.env.make_vec`."""
+def make_vec(scenario="monza", num_envs=16, api="gymnasium", **kwargs):
+    """A vector env of `num_envs` cars in one batched world; see `pixelracer.env.make_vec`.
+
+    api="gymnasium" gives Gymnasium's VectorEnv, api="sb3" a Stable-Baselines3 VecEnv.
+    """
     from .env import make_vec as _make_vec
-    return _make_vec(scenario, num_envs, **kwargs)
+    return _make_vec(scenario, num_envs, api=api, **kwargs)
 
 
 def _register() -> None:

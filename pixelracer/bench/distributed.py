@@ -14,6 +14,8 @@ import os
 import tempfile
 import time
 
+from ..commands.options import positive_float
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--agent", default="privileged",
@@ -22,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grad-steps", type=int, default=300, help="gradient steps of each run (default 300)")
     p.add_argument("--num-envs", type=int, default=8, help="cars per worker (and of the single loop; default 8)")
     p.add_argument("--chunk-steps", type=int, default=8, help="steps per car per chunk (default 8)")
-    p.add_argument("--utd", type=float, default=0.25, help="update-to-data ratio (default 0.25, the loop's)")
+    p.add_argument("--utd", type=positive_float, default=0.25, help="update-to-data ratio (default 0.25, the loop's)")
     p.add_argument("--batch-size", type=int, default=128, help="learner batch size (default 128)")
     p.add_argument("--warmup-steps", type=int, default=256, help="random-action steps first (default 256)")
     p.add_argument("--publish-every", type=int, default=32, help="gradient steps between publications (default 32)")

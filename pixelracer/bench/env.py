@@ -6,13 +6,14 @@ import os
 
 import numpy as np
 
+from ..commands.options import positive_float
 from .common import rate
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="monza")
     p.add_argument("--num-envs", type=int, default=16, help="cars in the vector env (default 16)")
-    p.add_argument("--seconds", type=float, default=6.0, help="measuring time per figure (default 6)")
+    p.add_argument("--seconds", type=positive_float, default=6.0, help="measuring time per figure (default 6)")
     p.add_argument("--no-image", action="store_true", help="measure without rendering (privileged agents)")
 
 

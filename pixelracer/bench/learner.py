@@ -12,10 +12,12 @@ import time
 
 import numpy as np
 
+from ..commands.options import positive_float
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--agent", default="vision", help="agent variant (default vision)")
-    p.add_argument("--seconds", type=float, default=4.0, help="measuring time per compact figure (default 4)")
+    p.add_argument("--seconds", type=positive_float, default=4.0, help="measuring time per compact figure (default 4)")
     p.add_argument("--paper-steps", type=int, default=3, help="timed steps for the paper preset on CPU (default 3)")
     p.add_argument("--threads", type=int, default=0,
                    help="torch threads (0: compact measured with 1 and with all cores, the faster one reported)")

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from ..commands.options import positive_float
 from . import common
 from .common import rate
 
@@ -22,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=64, help="image size (default 64)")
     p.add_argument("--mirror", choices=("on", "masked", "off"), default="on")
     p.add_argument("--batch", type=int, default=16, help="cars per render call (default 16)")
-    p.add_argument("--seconds", type=float, default=3.0, help="measuring time per figure (default 3)")
+    p.add_argument("--seconds", type=positive_float, default=3.0, help="measuring time per figure (default 3)")
 
 
 def run(args: argparse.Namespace) -> dict:

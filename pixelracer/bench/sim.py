@@ -5,6 +5,7 @@ import argparse
 
 import numpy as np
 
+from ..commands.options import positive_float
 from .common import one_core, rate
 
 
@@ -13,7 +14,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--car", default="ferrari_330_p4")
     p.add_argument("--tyre", default="racing_soft")
     p.add_argument("--batch", type=int, default=64, help="cars in the batched world (default 64)")
-    p.add_argument("--seconds", type=float, default=6.0, help="measuring time per figure (default 6)")
+    p.add_argument("--seconds", type=positive_float, default=6.0, help="measuring time per figure (default 6)")
 
 
 def _controls(rng: np.random.Generator, n: int, steps: int):

@@ -7,13 +7,15 @@ from __future__ import annotations
 import argparse
 import json
 
+from .options import positive_float
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("eval", help="evaluate a checkpoint with flying laps", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a checkpoint written by `pixelracer train` (last.pt)")
     p.add_argument("--laps", type=int, default=10, help="flying laps (default 10)")
-    p.add_argument("--max-lap-s", type=float, default=300.0, help="a lap longer than this ends the run (s)")
+    p.add_argument("--max-lap-s", type=positive_float, default=300.0, help="a lap longer than this ends the run (s)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--weights", choices=("average", "current"), default="average",
                    help="average: the averaged actor the run's evaluations drove (the current actor when the run "

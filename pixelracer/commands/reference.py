@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .options import positive_float
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("reference", help="reference lap (racing line + speed profile) and the built-in AI's laps")
@@ -13,7 +15,7 @@ def add_parser(sub) -> None:
     p.add_argument("--car", help="override the scenario's car")
     p.add_argument("--tyre", help="override the scenario's tyre compound")
     p.add_argument("--laps", type=int, default=4, help="built-in AI flying laps (best of them is reported)")
-    p.add_argument("--speed-factor", type=float, default=None, help="built-in AI's share of the profile speed")
+    p.add_argument("--speed-factor", type=positive_float, default=None, help="built-in AI's share of the profile speed")
     p.add_argument("--no-ai", action="store_true", help="only the reference lap")
     p.add_argument("--min-time", action="store_true",
                    help="refine the minimum-curvature line toward minimum lap time first (a pattern search; "
@@ -59,7 +61,22 @@ def collect(args: argparse.Namespace) -> tuple[dict, object]:
     return out, ref
 
 
+def check_plot_path(path: str) -> None:
+    """Check --plot before the (minutes long) computation: a format matplotlib writes, in an existing folder."""
+    from pathlib import Path
+
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    p = Path(path)
+    if p.suffix.lower().lstrip(".") not in formats:
+        raise ValueError(f"--plot {path!r}: unknown image format {p.suffix or '(none)'!r}; allowed: {', '.join(formats)}")
+    if not p.parent.is_dir():
+        raise FileNotFoundError(f"--plot {path!r}: the folder {str(p.parent)!r} does not exist")
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.plot:
+        check_plot_path(args.plot)
     data, ref = collect(args)
     if args.plot:
         from ..reference.plot import plot_reference

@@ -5,15 +5,17 @@ import argparse
 
 import numpy as np
 
+from .options import finite_float
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("render", help="render the driver's view at a track position (or a contact sheet) to PNG")
     p.add_argument("--scenario", default=None, help="scenario (sets track and condition): monza, tokyo, spa")
     p.add_argument("--track", default=None, help="track name or file (overrides the scenario's)")
     p.add_argument("--condition", default=None, help="visual condition (overrides the scenario's; default day_clear)")
-    p.add_argument("--s", type=float, default=0.0, help="arc length along the lap (m)")
-    p.add_argument("--offset", type=float, default=0.0, help="lateral offset from the centre line (m, + left)")
-    p.add_argument("--heading", type=float, default=0.0, help="heading offset from the track direction (deg)")
+    p.add_argument("--s", type=finite_float, default=0.0, help="arc length along the lap (m)")
+    p.add_argument("--offset", type=finite_float, default=0.0, help="lateral offset from the centre line (m, + left)")
+    p.add_argument("--heading", type=finite_float, default=0.0, help="heading offset from the track direction (deg)")
     p.add_argument("--size", type=str, default="256", help="image size: N or HxW (default 256; the agent sees 64)")
     p.add_argument("--mirror", choices=("on", "masked", "off"), default="on")
     p.add_argument("--seed", type=int, default=0, help="procedural scenery seed")

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .options import positive_float
+
 DRIVERS = ("builtin",)
 FPS = 10  # one frame per control step
 
@@ -19,7 +21,7 @@ def add_parameters(p: argparse.ArgumentParser) -> None:
     p.add_argument("--driver", default="builtin", choices=DRIVERS, help="who drives")
     p.add_argument("--out", default="lap.mp4", help="output file: .mp4 (needs imageio[ffmpeg]) or .gif")
     p.add_argument("--size", type=int, default=256, help="ego view size in pixels")
-    p.add_argument("--seconds", type=float, default=None, help="length of the video (default: one flying lap)")
+    p.add_argument("--seconds", type=positive_float, default=None, help="length of the video (default: one flying lap)")
     p.add_argument("--frames-dir", help="also write every Nth frame as PNG here (see --frame-every)")
     p.add_argument("--frame-every", type=int, default=50)
 
@@ -64,16 +66,29 @@ class _MapPanel:
         return np.asarray(img)
 
 
-def _writer(path: Path):
-    """An object with append(frame) and close(): imageio's ffmpeg for .mp4, Pillow for .gif."""
+def check_out(path: Path) -> None:
+    """Check --out before anything is computed or written: a .mp4 (with imageio's ffmpeg installed) or
+    .gif in an existing folder."""
     suffix = path.suffix.lower()
+    if suffix not in (".mp4", ".gif"):
+        raise ValueError(f"--out must end in .mp4 or .gif, got {path.name!r}")
     if suffix == ".mp4":
         try:
-            import imageio.v2 as imageio
+            import imageio.v2  # noqa: F401
             import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary ships in its wheel)
         except ImportError:
             raise ValueError("writing .mp4 needs imageio with ffmpeg: pip install 'pixelracer[video]' "
                              "(or write a .gif, which needs only Pillow)") from None
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"--out {str(path)!r}: the folder {str(path.parent)!r} does not exist")
+
+
+def _writer(path: Path):
+    """An object with append(frame) and close(): imageio's ffmpeg for .mp4, Pillow for .gif."""
+    check_out(path)
+    suffix = path.suffix.lower()
+    if suffix == ".mp4":
+        import imageio.v2 as imageio
         w = imageio.get_writer(str(path), fps=FPS, codec="libx264", quality=7, macro_block_size=8)
         return _Appender(w.append_data, w.close)
     if suffix == ".gif":
@@ -100,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if not 32 <= args.size <= 1024:
         raise ValueError(f"--size must lie in [32, 1024], got {args.size}")
     out = Path(args.out)
-    writer = _writer(out)
+    check_out(out)                     # nothing is written before every option is checked
     ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
     condition = get_scenario(args.scenario).condition
     overridden = any((args.track, args.car, args.tyre))
@@ -117,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
     count = {"n": 0}
     limit = None if args.seconds is None else int(round(args.seconds * FPS))
     frames_dir = Path(args.frames_dir) if args.frames_dir else None
+    writer = _writer(out)
     if frames_dir:
         frames_dir.mkdir(parents=True, exist_ok=True)
 

@@ -4,6 +4,7 @@
     import pixelracer                       # registers the ids below
     env = gym.make("pixelracer/Monza-v0")   # also Tokyo-v0, Spa-v0, and Race-v0(track=, car=, tyre=, condition=)
     vec = pixelracer.make_vec("spa", num_envs=16)
+    venv = pixelracer.make_vec("spa", num_envs=16, api="sb3")   # a Stable-Baselines3 VecEnv
 """
 from __future__ import annotations
 
@@ -24,9 +25,23 @@ def register_envs() -> None:
         register(id="pixelracer/Race-v0", entry_point="pixelracer.env.racing_env:RacingEnv", kwargs={"scenario": None})
 
 
-def make_vec(scenario: str | None = "monza", num_envs: int = 16, **kwargs) -> RacingVectorEnv:
-    """A vector env of `num_envs` cars of one task in one batched world (kwargs: EnvConfig fields)."""
-    return RacingVectorEnv(num_envs, EnvConfig(scenario=scenario, **kwargs))
+VEC_APIS = ("gymnasium", "sb3")
+
+
+def make_vec(scenario: str | None = "monza", num_envs: int = 16, api: str = "gymnasium", **kwargs):
+    """A vector env of `num_envs` cars of one task in one batched world (kwargs: EnvConfig fields).
+
+    api: "gymnasium" (a `RacingVectorEnv`, Gymnasium's VectorEnv) or "sb3" (a
+    `pixelracer.env.sb3.SB3VecEnv`, a Stable-Baselines3 VecEnv over the same batched world; needs
+    `pip install stable-baselines3`).
+    """
+    if api not in VEC_APIS:
+        raise ValueError(f"api must be one of {', '.join(VEC_APIS)}, got {api!r}")
+    venv = RacingVectorEnv(num_envs, EnvConfig(scenario=scenario, **kwargs))
+    if api == "sb3":
+        from .sb3 import SB3VecEnv  # SB3 is imported only here: the package works without it
+        return SB3VecEnv(venv=venv)
+    return venv
 
 
 __all__ = ["EnvConfig", "RacingEnv", "RacingVectorEnv", "RewardConfig", "make_vec", "observation_space", "register_envs"]

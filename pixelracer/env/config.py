@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from ..scenarios import SCENARIOS, get_scenario
@@ -48,6 +49,7 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self):
+        self._check_finite()
         if self.scenario is not None:
             get_scenario(self.scenario)  # raises with the allowed names
         elif None in (self.track, self.car, self.tyre, self.condition):
@@ -70,6 +72,14 @@ class EnvConfig:
         lo, hi = self.latency_frames
         if not 0 <= lo <= hi <= 6:
             raise ValueError(f"latency_frames must be (lo, hi) with 0 <= lo <= hi <= 6 frames (0.1 s), got {self.latency_frames}")
+
+    def _check_finite(self) -> None:
+        """NaN and infinity pass the range checks (every comparison with NaN is False): reject them first."""
+        for owner, prefix in ((self, ""), (self.reward, "reward.")):
+            for f in dataclasses.fields(owner):
+                v = getattr(owner, f.name)
+                if isinstance(v, float) and not math.isfinite(v):
+                    raise ValueError(f"{prefix}{f.name} must be a finite number, got {v}")
 
     def resolved(self) -> dict[str, str]:
         """The track, car, tyre and condition this config runs."""

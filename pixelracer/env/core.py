@@ -21,6 +21,47 @@ STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +
 FRAMES = 6
 
 
+ACTION_MEANING = ("delta steering (in units of 3 degrees a step, + left) and throttle/brake (throttle if > 0, "
+                  "brake if < 0), each in [-1, 1] (values outside are clipped)")
+
+
+def _describe(value) -> str:
+    """A short description of what was passed as an action, for error messages."""
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
+    text = repr(value)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    shape = ""
+    if isinstance(value, (list, tuple)):
+        try:
+            shape = f", shape {np.shape(value)}"
+        except ValueError:  # ragged nesting
+            pass
+    return f"{text} (a {type(value).__name__}{shape})"
+
+
+def as_actions(actions, shape: tuple[int, ...]) -> np.ndarray:
+    """`actions` as a float64 array of `shape` ((2,) for one car, (n, 2) for n cars), clipped to [-1, 1].
+
+    Anything else (not numbers, another shape, NaN or infinity) is a ValueError that says what an
+    action is: a float array of shape (2,) per car, delta steering and throttle/brake in [-1, 1].
+    """
+    if shape == (2,):
+        want = f"an action must be a float array of shape (2,): {ACTION_MEANING}"
+    else:
+        cars = f"{shape[0]} car{'s' if shape[0] != 1 else ''}"
+        want = f"the actions of {cars} must be a float array of shape {shape}, one action per car: {ACTION_MEANING}"
+    try:
+        a = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{want}; got {_describe(actions)}") from None
+    if a.shape != shape:
+        raise ValueError(f"{want}; got {_describe(actions)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{want}; got NaN or infinite values in {_describe(actions)}")
+    return np.clip(a, -1.0, 1.0)
+
+
 class RaceCore:
     def __init__(self, cfg: EnvConfig, num_cars: int):
         self.cfg = cfg
@@ -90,14 +131,8 @@ class RaceCore:
     # ---- stepping ----
     @staticmethod
     def check_actions(actions: np.ndarray, n: int) -> np.ndarray:
-        """Validate (n, 2) actions (wrong shape or NaN: ValueError) and clip them to [-1, 1]."""
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (n, 2):
-            want = "(2,)" if n == 1 else f"({n}, 2)"
-            raise ValueError(f"action must have shape {want} (delta steering, throttle/brake), got {np.shape(actions)}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or infinite values: {actions!r}")
-        return np.clip(a, -1.0, 1.0)
+        """Validate (n, 2) actions (not numbers, wrong shape or NaN: ValueError) and clip them to [-1, 1]."""
+        return as_actions(actions, (n, 2))
 
     def _controls(self, a: np.ndarray, steer_from: np.ndarray):
         lock = self.world.car.lock_rad

@@ -15,7 +15,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig
-from .core import RaceCore
+from .core import RaceCore, as_actions
 from .observation import COURSE_POINTS, proprio_names
 
 
@@ -69,9 +69,9 @@ class RacingEnv(gym.Env):
         return self._obs, self.core.info(0)
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,) (delta steering, throttle/brake), got {a.shape}")
+        """One 10 Hz step; `action` is a float array of shape (2,) in [-1, 1] (delta steering,
+        throttle/brake); anything else is a ValueError saying so."""
+        a = as_actions(action, (2,))
         reward, comps, term, trunc = self.core.step(a[None, :])
         self._obs = self._first(self.core.observe())
         return self._obs, float(reward[0]), bool(term[0]), bool(trunc[0]), self.core.info(0, comps)

@@ -42,9 +42,12 @@ def _data_file(rel: str):
 def _load_yaml(path, source: str) -> dict:
     try:
         with resources.as_file(path) if not isinstance(path, Path) else _nullctx(path) as p:
-            data = yaml.safe_load(Path(p).read_text())
+            data = yaml.safe_load(Path(p).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise DataFileError(source, "<file>", "file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DataFileError(source, "<file>", f"not UTF-8 text (byte {exc.start}: {exc.reason}); expected a YAML "
+                                              "mapping of fields") from None
     except yaml.YAMLError as exc:
         raise DataFileError(source, "<yaml>", f"not valid YAML: {exc}") from None
     if not isinstance(data, dict):

@@ -178,13 +178,11 @@ class Track:
 
     @classmethod
     def from_file(cls, path: str | Path, ds: float = DEFAULT_DS) -> "Track":
+        """Load a track file: YAML (docs/tracks.md) or racetrack-database CSV (by the `.csv` suffix)."""
         path = Path(path)
         if path.suffix.lower() == ".csv":
             return cls.from_csv(path, ds=ds)
-        try:
-            desc = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise DataFileError(str(path), "<yaml>", f"not valid YAML: {exc}") from None
+        desc = dict(_read_track_yaml(path))
         desc.setdefault("name", path.stem)
         return _build_track(desc, str(path), ds)
 
@@ -198,6 +196,32 @@ class Track:
         """
         return _track_from_centre_points(_read_racetrack_csv(Path(path)), str(path), name or Path(path).stem,
                                          ds, runoff, runoff_width, curb_width)
+
+
+TRACK_YAML_EXPECTED = ("a YAML mapping of track fields (name, full_name, layout, width, elevation, curbs, "
+                       "runoff, walls, ...; see docs/tracks.md)")
+
+
+def _read_track_yaml(path: Path) -> dict:
+    """The parsed top-level mapping of a track YAML file; DataFileError naming the file otherwise."""
+    source = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise DataFileError(source, "<file>", "file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DataFileError(source, "<file>", f"not UTF-8 text (byte {exc.start}: {exc.reason}); expected "
+                                              f"{TRACK_YAML_EXPECTED}") from None
+    try:
+        desc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise DataFileError(source, "<yaml>", f"not valid YAML: {exc}") from None
+    if desc is None:
+        raise DataFileError(source, "<root>", f"the file is empty; expected {TRACK_YAML_EXPECTED}")
+    if not isinstance(desc, dict):
+        raise DataFileError(source, "<root>", f"the top level is a {type(desc).__name__}; expected "
+                                              f"{TRACK_YAML_EXPECTED}")
+    return desc
 
 
 def _read_racetrack_csv(path: Path) -> np.ndarray:
@@ -288,6 +312,7 @@ def _assemble(desc: dict, source: str, length: float, ds: float, x, y, psi, kapp
         raise DataFileError(source, "width", "track widths must be > 0 everywhere")
     if np.any(wall_l < wl + curb_l - 1e-9) or np.any(wall_r < wr + curb_r - 1e-9):
         raise DataFileError(source, "runoff", "a wall cannot stand inside the track or its curbs (run-off width < curb width)")
+    _check_drivable(kappa, wl, wr, ds, source, "layout" if "layout" in desc else "<csv>")
     geom = np.zeros((n, tk.NCOL))
     geom[:, tk.X], geom[:, tk.Y], geom[:, tk.Z] = x, y, z
     geom[:, tk.HEAD], geom[:, tk.KAPPA] = psi, kappa
@@ -311,6 +336,53 @@ def _assemble(desc: dict, source: str, length: float, ds: float, x, y, psi, kapp
     return Track(name=str(desc.get("name", Path(source).stem)), full_name=str(desc.get("full_name", desc.get("name", ""))),
                  length=float(length), ds=float(ds), geom=geom,
                  sectors=(float(sectors[0]), float(sectors[1])), clockwise=turning < 0, meta=meta)
+
+
+FOLD_TOLERANCE_M = 0.5  # how far an inside track limit may run backwards (kinks in imported data)
+
+
+def _check_drivable(kappa, wl, wr, ds: float, source: str, field_name: str) -> None:
+    """DataFileError where a bend's radius is smaller than the half-width on its inside.
+
+    There the inside track limit folds back on itself (its points run backwards along the lap), so
+    the track cannot be driven and positions on it are ambiguous. Each stretch of samples with
+    radius < inside half-width is measured by how far the limit runs backwards,
+    sum((w * |kappa| - 1) * ds); up to FOLD_TOLERANCE_M per stretch is let through, for the sharp
+    kinks of a few metres in imported centre lines (racetrack-database's Spa and Sochi).
+    """
+    kappa = np.asarray(kappa, dtype=np.float64)
+    inside = np.where(kappa > 0, wl, wr)
+    excess = np.abs(kappa) * inside - 1.0
+    bad = excess > 0
+    if not bad.any():
+        return
+    for start, end in _runs(bad):
+        idx = np.arange(start, end) % len(kappa)
+        fold = float(np.sum(excess[idx]) * ds)
+        if fold <= FOLD_TOLERANCE_M:
+            continue
+        i = int(idx[np.argmax(excess[idx])])
+        side = "left" if kappa[i] > 0 else "right"
+        radius = 1.0 / abs(float(kappa[i]))
+        span = f"{idx[0] * ds:.1f}-{idx[-1] * ds:.1f} m" if len(idx) > 1 else f"{idx[0] * ds:.1f} m"
+        raise DataFileError(
+            source, field_name,
+            f"cannot be driven at {i * ds:.1f} m along the lap (stretch {span}): the turn radius there is "
+            f"{radius:.1f} m, smaller than the {float(inside[i]):.1f} m half-width on the inside of the bend "
+            f"({side}), so the {side} track limit folds back on itself; the radius must exceed the "
+            f"half-width (widen the bend or narrow the track there)")
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) index runs of True in a periodic mask (a run over the end continues past len)."""
+    n = len(mask)
+    if mask.all():
+        return [(0, n)]
+    shift = int(np.argmin(mask))          # start the scan on a False sample
+    rolled = np.roll(mask, -shift)
+    edges = np.diff(np.r_[0, rolled.astype(np.int8), 0])
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    return [(int(a + shift), int(b + shift)) for a, b in zip(starts, ends)]
 
 
 def _periodic_linear(points, s, length, source, field_name, default):

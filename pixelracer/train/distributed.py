@@ -154,6 +154,7 @@ class DistributedTrainer:
                                    "eval_workers": cfg.eval_workers, "cars_per_worker": cfg.num_envs,
                                    "publish_every": cfg.publish_every, "ray_address": cfg.ray_address}
         self.resolved = resolved
+        os.makedirs(cfg.out, exist_ok=True)         # only now: everything above has been checked
         atomic_json(resolved, os.path.join(cfg.out, "config.json"))
         self.writer = _Writer(os.path.join(cfg.out, "tb"))
 
