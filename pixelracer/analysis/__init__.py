@@ -4,4 +4,9 @@ The top of the layer chain (sim -> render -> env -> agent -> train -> analysis):
 layer below it, and none of them imports it. `pixelracer.analysis.lapstore` keeps every lap
 (evaluations, the built-in AI, the reference, people) in one SQLite file, with the leaderboard
 `pixelracer laps` prints.
+
+- `evaluate`: batched flying laps, K cars of one driver at once in a vector env (`pixelracer eval`);
+- `checkpoint_eval`: checkpoints' laps pooled, compared with the reference and built-in AI, stored, plotted;
+- `lapstats`: min, mean, median, std, IQR, share faster than a reference, one-sided Wilcoxon test, the plot;
+- `curves`: training curves over seeds with a 95 % confidence band (`pixelracer curves`).
 """

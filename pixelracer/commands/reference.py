@@ -27,38 +27,10 @@ def add_parser(sub) -> None:
 
 def collect(args: argparse.Namespace) -> tuple[dict, object]:
     """The reference and the built-in AI's laps as plain data (and the Reference)."""
-    from ..reference import driver_config_for, run_builtin_ai, scenario_reference
-    from ..reference.reference import practice_result
-    if args.laps < 1:
-        raise ValueError(f"--laps must be >= 1, got {args.laps}")
-    ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
-    refined = None
-    if getattr(args, "min_time", False):
-        from ..reference.min_time import refine_reference
-        ref, refined = refine_reference(ref, progress=True)
-    out = {"scenario": args.scenario, **ref.summary()}
-    if refined is not None:
-        out["min_time"] = {"min_curvature_lap_s": round(refined.start_lap_time, 3),
-                           "gain_s": round(refined.start_lap_time - refined.lap_time, 3),
-                           "profile_evaluations": refined.evaluations}
-    if not args.no_ai:
-        overridden = any((args.track, args.car, args.tyre))
-        cfg = driver_config_for(None if overridden else args.scenario, args.speed_factor)
-        res = run_builtin_ai(ref, laps=args.laps, config=cfg)
-        best = res.best_lap
-        out.update({"builtin_ai_speed_factor": cfg.speed_factor,
-                    "builtin_ai_laps_s": [round(t, 3) for t in res.lap_times], "builtin_ai_valid_laps": res.valid,
-                    "builtin_ai_best_lap_s": None if best is None else round(best, 3),
-                    "builtin_ai_gap_s": None if best is None else round(best - ref.lap_time, 3),
-                    "builtin_ai_gap_pct": None if best is None else round(100 * (best / ref.lap_time - 1), 2),
-                    "builtin_ai_completed": res.completed})
-        practice = practice_result(ref, cfg)
-        if practice is not None:
-            out["builtin_ai_practice"] = {"runs": practice.runs, "clean": practice.clean,
-                                          "incidents_per_run": [len(x) for x in practice.incidents],
-                                          "min_local_factor": round(float(practice.local_factor.min()), 3),
-                                          "slowed_share": round(float((practice.local_factor < 1.0).mean()), 3)}
-    return out, ref
+    from ..reference import reference_summary
+    return reference_summary(args.scenario, track=args.track, car=args.car, tyre=args.tyre, laps=args.laps,
+                             speed_factor=args.speed_factor, builtin_ai=not args.no_ai,
+                             min_time=getattr(args, "min_time", False), progress=True)
 
 
 def check_plot_path(path: str) -> None:

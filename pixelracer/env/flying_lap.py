@@ -25,6 +25,10 @@ A driver is any callable `driver(obs, info) -> action` (the env's action: delta 
 units of 3 degrees, combined throttle/brake), or an obs-only policy wrapped with
 `policy_driver`. The env must not truncate before the protocol ends: build it with
 `flying_lap_config`.
+
+`run_flying_laps` drives one `RacingEnv`; the rules themselves live in `FlyingLapTimer` (one car's
+clock, lap book and stop rules), which `pixelracer.analysis.evaluate.batched_flying_laps` also uses,
+one timer a car, to drive many cars of a `RacingVectorEnv` at once.
 """
 from __future__ import annotations
 
@@ -137,7 +141,7 @@ def policy_driver(policy: Callable[[dict], Any]) -> Driver:
     return drive
 
 
-def _as_driver(driver) -> Driver:
+def as_driver(driver) -> Driver:
     """Accept driver(obs, info) or policy(obs)."""
     try:
         params = [p for p in inspect.signature(driver).parameters.values()
@@ -202,6 +206,73 @@ class _LapBook:
         self.laps_seen = info["lap_count"]
 
 
+class FlyingLapTimer:
+    """One car's run under the protocol: fed the env's info after the reset and after every step.
+
+    It keeps the clock, the per-lap off-course and wall-contact book and the stop rules (laps done,
+    lap time limit, the episode's end), and turns them into a `FlyingLapResult`. `run_flying_laps`
+    drives one env with it; `pixelracer.analysis.evaluate` drives the cars of a vector env with one
+    timer a car, so every lap pixelracer reports is judged by this class.
+    """
+
+    def __init__(self, protocol: FlyingLapProtocol, track_length: float, info: dict, record: bool = False):
+        self.protocol = protocol
+        self.limit = protocol.lap_limit(track_length)
+        self.book = _LapBook(info)
+        self.info = info
+        self.t = 0.0
+        self.lap_clock = 0.0
+        self.completed = False
+        self.done = False
+        self._terminated = False
+        self.trace: dict[str, list] | None = (
+            {k: [] for k in ("t", "s", "n", "speed", "x", "y", "lap")} if record else None)
+
+    def update(self, info: dict, terminated: bool = False, truncated: bool = False) -> bool:
+        """Account one control step (its info and the env's flags); True once the run is over."""
+        if self.done:
+            raise RuntimeError("the run is over: a FlyingLapTimer takes no more steps")
+        self.t += STEP_SECONDS
+        self.lap_clock = info["current_lap_time"] if info["current_lap_time"] is not None else self.t
+        self.book.update(info)
+        self.info = info
+        if self.trace is not None:
+            for k, v in (("t", self.t), ("s", info["s"]), ("n", info["lateral_offset"]), ("speed", info["speed"]),
+                         ("x", info["position"][0]), ("y", info["position"][1]), ("lap", info["lap_count"])):
+                self.trace[k].append(v)
+        if info["lap_count"] >= self.protocol.laps:
+            self.completed = self.done = True
+        elif terminated or truncated or self.lap_clock > self.limit:
+            self.done, self._terminated = True, bool(terminated)
+        return self.done
+
+    def _stop(self, n: int) -> dict:
+        """How the run ended (see `FlyingLapResult.stop`)."""
+        if self.completed:
+            return {"reason": "laps done"}
+        info, book = self.info, self.book
+        over = self.lap_clock > self.limit
+        reason = "lap time limit" if over else ("terminated" if self._terminated else "episode time limit")
+        return {"reason": reason, "lap": n + 1 if book.timing else 0, "s_m": round(float(info["s"]), 1),
+                "speed_kmh": round(float(info["speed"]) * 3.6, 1), "lap_limit_s": self.limit,
+                "off_course_at": book.off_at[n] if book.timing and n < len(book.off_at) else [],
+                "wall_at": book.wall_at[n] if book.timing and n < len(book.wall_at) else []}
+
+    def result(self) -> FlyingLapResult:
+        """The laps so far: times, validity (off course or, with `wall_invalidates`, wall contact), sectors."""
+        info, book, protocol = self.info, self.book, self.protocol
+        n = min(info["lap_count"], protocol.laps)
+        walls = book.wall[:n]
+        valid = [bool(v) and not (protocol.wall_invalidates and w > 0.0)
+                 for v, w in zip(info["lap_valid"][:n], walls)]
+        trace = {k: np.asarray(v) for k, v in self.trace.items()} if self.trace is not None else None
+        return FlyingLapResult(lap_times=[float(x) for x in info["lap_times"][:n]], valid=valid,
+                               sector_times=[[float(x) for x in s] for s in info["sector_times"][:n]],
+                               off_course_s=[float(x) for x in book.off[:n]], wall_s=[float(x) for x in walls],
+                               completed=self.completed, elapsed_s=self.t, trace=trace,
+                               off_course_at=book.off_at[:n], wall_at=book.wall_at[:n], stop=self._stop(n))
+
+
 def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, record: bool = False,
                     on_step: Callable[[dict, dict], None] | None = None) -> FlyingLapResult:
     """Drive `protocol.laps` flying laps with `driver` in `env` (a `RacingEnv`) and time them.
@@ -216,43 +287,14 @@ def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, reco
     obs, info = env.reset(options=protocol.reset_options(length))
     if hasattr(driver, "reset"):
         driver.reset(obs, info)
-    drive = _as_driver(driver)
-    book = _LapBook(info)
-    trace: dict[str, list] = {k: [] for k in ("t", "s", "n", "speed", "x", "y", "lap")}
-    limit = protocol.lap_limit(length)
-    t, lap_clock, completed = 0.0, 0.0, False
+    drive = as_driver(driver)
+    timer = FlyingLapTimer(protocol, length, info, record=record)
     if on_step:
         on_step(obs, info)
     while True:
         obs, _, term, trunc, info = env.step(np.asarray(drive(obs, info), dtype=np.float64))
-        t += STEP_SECONDS
-        lap_clock = info["current_lap_time"] if info["current_lap_time"] is not None else t
-        book.update(info)
-        if record:
-            for k, v in (("t", t), ("s", info["s"]), ("n", info["lateral_offset"]), ("speed", info["speed"]),
-                         ("x", info["position"][0]), ("y", info["position"][1]), ("lap", info["lap_count"])):
-                trace[k].append(v)
+        done = timer.update(info, term, trunc)
         if on_step:
             on_step(obs, info)
-        if info["lap_count"] >= protocol.laps:
-            completed = True
-            break
-        if term or trunc or lap_clock > limit:
-            break
-    n = min(info["lap_count"], protocol.laps)
-    if completed:
-        stop = {"reason": "laps done"}
-    else:
-        reason = "lap time limit" if lap_clock > limit else ("terminated" if term else "episode time limit")
-        stop = {"reason": reason, "lap": n + 1 if book.timing else 0, "s_m": round(float(info["s"]), 1),
-                "speed_kmh": round(float(info["speed"]) * 3.6, 1), "lap_limit_s": limit,
-                "off_course_at": book.off_at[n] if book.timing and n < len(book.off_at) else [],
-                "wall_at": book.wall_at[n] if book.timing and n < len(book.wall_at) else []}
-    walls = book.wall[:n]
-    valid = [bool(v) and not (protocol.wall_invalidates and w > 0.0) for v, w in zip(info["lap_valid"][:n], walls)]
-    return FlyingLapResult(lap_times=[float(x) for x in info["lap_times"][:n]], valid=valid,
-                           sector_times=[[float(x) for x in s] for s in info["sector_times"][:n]],
-                           off_course_s=[float(x) for x in book.off[:n]], wall_s=[float(x) for x in walls],
-                           completed=completed, elapsed_s=t,
-                           trace={k: np.asarray(v) for k, v in trace.items()} if record else None,
-                           off_course_at=book.off_at[:n], wall_at=book.wall_at[:n], stop=stop)
+        if done:
+            return timer.result()

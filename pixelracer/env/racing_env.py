@@ -118,13 +118,24 @@ class RacingVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.proprio_names = proprio_names(self.cfg.include_velocity, self.cfg.include_acceleration)
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | list[dict | None] | None = None):
+        """Reset every car. options: one dict of `RacingEnv.reset` options for every car, or a list of
+        `num_envs` (dict or None: the random start), one a car (the batched evaluation's starts)."""
         seeds = self._seeds(seed)
+        per_car = self._options(options)
         for i in range(self.num_envs):
             if seeds is not None:
                 self.core.seed(i, seeds[i])
-            self.core.reset_car(i, options)
+            self.core.reset_car(i, per_car[i])
         return self.core.observe(), self._batch_infos([self.core.info(i) for i in range(self.num_envs)])
+
+    def _options(self, options) -> list[dict | None]:
+        if options is None or isinstance(options, dict):
+            return [options] * self.num_envs
+        options = list(options)
+        if len(options) != self.num_envs or not all(o is None or isinstance(o, dict) for o in options):
+            raise ValueError(f"options: expected a dict or a list of {self.num_envs} dicts (or None), one a car")
+        return options
 
     def _seeds(self, seed):
         if seed is None:
