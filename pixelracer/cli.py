@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["info", "bench", "render", "train", "eval", "reference", "video", "laps"]
+COMMANDS = ["info", "bench", "render", "train", "eval", "reference", "video", "laps", "gradcam", "perturb", "curves"]
 
 
 def build_parser() -> argparse.ArgumentParser:
