@@ -6,6 +6,7 @@ appendix table 'Training hyperparameters') and CPU-sized ones for `compact` (doc
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 VARIANTS = ("vision", "symmetric", "privileged")
@@ -54,6 +55,16 @@ class AgentConfig:
     actor_avg_tau: float = 0.0         # ours: a Polyak average of the actor, theta_avg <- (1 - r) theta_avg + r theta
                                        # after every actor step, is the evaluated policy (0: none, evaluate the
                                        # current actor). Smooths the step-to-step swings of a fast-learning actor.
+    critic_layer_norm: bool = False    # ours: LayerNorm after every hidden layer of the critics (RLPD's choice;
+                                       # keeps the critics' features bounded at a high learning rate)
+    distil_weight: float = 0.0         # ours: teacher-student distillation, actor loss +
+                                       # w * mean|Q| * mean((mu_student - mu_teacher)^2); 0: none. mean|Q| (no
+                                       # gradient) makes w dimensionless, as TD3+BC scales its behaviour term
+    distil_weight_final: float = 0.0   # ours: w falls linearly from distil_weight to this over distil_anneal_steps
+    distil_anneal_steps: int = 0       # ours: gradient steps of that fall (0: w stays at distil_weight)
+    demo_bc_weight: float = 0.0        # ours: behaviour cloning of the demonstrations in the batch (rows marked
+                                       # `demo`), actor loss + w * mean|Q| * mean over them of (mu - a_demo)^2
+    demo_bc_steps: int = 0             # ours: w falls linearly to 0 over this many gradient steps (0: constant)
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
@@ -73,6 +84,12 @@ class AgentConfig:
             raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
         if not 0.0 <= self.actor_avg_tau <= 1.0:
             raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
+        for name in ("distil_weight", "distil_weight_final", "demo_bc_weight"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
+        if self.distil_anneal_steps < 0 or self.demo_bc_steps < 0:
+            raise ValueError("distil_anneal_steps and demo_bc_steps must be >= 0")
         if self.pre_tanh_reg < 0:
             raise ValueError(f"pre_tanh_reg must be >= 0, got {self.pre_tanh_reg}")
         for name in ("actor_lr", "critic_lr"):
@@ -91,6 +108,19 @@ class AgentConfig:
                         std_min=0.1, pre_tanh_reg=1e-3, actor_avg_tau=0.001)
         base.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**base)
+
+    def distil_weight_at(self, grad_step: int) -> float:
+        """The distillation weight at gradient step `grad_step` of the student (0-based)."""
+        if self.distil_anneal_steps <= 0:
+            return self.distil_weight
+        frac = min(1.0, grad_step / self.distil_anneal_steps)
+        return self.distil_weight + frac * (self.distil_weight_final - self.distil_weight)
+
+    def demo_bc_weight_at(self, grad_step: int) -> float:
+        """The demonstration behaviour-cloning weight at gradient step `grad_step` (0-based)."""
+        if self.demo_bc_steps <= 0:
+            return self.demo_bc_weight
+        return self.demo_bc_weight * max(0.0, 1.0 - grad_step / self.demo_bc_steps)
 
     def replace(self, **changes) -> "AgentConfig":
         return dataclasses.replace(self, **changes)

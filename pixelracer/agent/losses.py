@@ -18,6 +18,8 @@ Notation: B samples, N quantiles, n-step horizon n, discount gamma.
 - `entropy_term(log_prob, alpha)`: alpha * log pi (the actor loss's entropy part, per sample).
 - `actor_loss(log_prob, q, alpha)`: mean(alpha * log pi(a|s) - Q(s, a)), Q the lower of the twin
   critics' quantile means.
+- `distillation_loss(student, teacher)`: mean over the batch of the squared distance between the
+  student's and the teacher's deterministic actions (summed over the action dimensions).
 """
 from __future__ import annotations
 
@@ -92,3 +94,9 @@ def entropy_term(log_prob: torch.Tensor, alpha: float) -> torch.Tensor:
 def actor_loss(log_prob: torch.Tensor, q: torch.Tensor, alpha: float) -> torch.Tensor:
     """mean(alpha * log pi(a|s) - Q(s, a)) over the batch."""
     return (entropy_term(log_prob, alpha) - q).mean()
+
+
+def distillation_loss(student_action: torch.Tensor, teacher_action: torch.Tensor) -> torch.Tensor:
+    """(B, A) x 2 -> scalar mean_b sum_a (student - teacher)^2 (no gradient into the teacher)."""
+    d = student_action - teacher_action.detach()
+    return (d * d).sum(dim=-1).mean()

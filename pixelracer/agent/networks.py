@@ -63,10 +63,13 @@ def get_sizes(preset: str) -> NetSizes:
     return PRESETS[preset]
 
 
-def mlp(sizes: list[int], out: int, out_act: nn.Module | None = None, out_init: float | None = None) -> nn.Sequential:
+def mlp(sizes: list[int], out: int, out_act: nn.Module | None = None, out_init: float | None = None,
+        layer_norm: bool = False) -> nn.Sequential:
+    """Linear-ReLU layers of `sizes` and a linear output of `out` units (LayerNorm before each ReLU
+    with `layer_norm`)."""
     layers: list[nn.Module] = []
     for a, b in zip(sizes[:-1], sizes[1:]):
-        layers += [nn.Linear(a, b), nn.ReLU()]
+        layers += [nn.Linear(a, b), nn.LayerNorm(b), nn.ReLU()] if layer_norm else [nn.Linear(a, b), nn.ReLU()]
     last = nn.Linear(sizes[-1], out)
     if out_init is not None:
         nn.init.uniform_(last.weight, -out_init, out_init)
@@ -176,11 +179,11 @@ class QuantileCritic(nn.Module):
     """(obs, action) -> (B, n_quantiles) return quantiles."""
 
     def __init__(self, variant: str, preset: str, obs_shapes, proprio_names=None, n_quantiles: int = 32,
-                 value_scale: float = 1.0):
+                 value_scale: float = 1.0, layer_norm: bool = False):
         super().__init__()
         sizes = get_sizes(preset)
         self.inputs = _Inputs(CRITIC_KEYS[variant], obs_shapes, proprio_names, sizes)
-        self.head = mlp([self.inputs.width + ACTION_DIM, *sizes.critic_hidden], n_quantiles)
+        self.head = mlp([self.inputs.width + ACTION_DIM, *sizes.critic_hidden], n_quantiles, layer_norm=layer_norm)
         self.value_scale = float(value_scale)
 
     def forward(self, obs: dict[str, torch.Tensor], action: torch.Tensor) -> torch.Tensor:

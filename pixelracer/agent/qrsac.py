@@ -87,6 +87,16 @@ def avg_actor_rate(r: float, k: int) -> float:
     return min(1.0, r / (1.0 - (1.0 - r) ** k))
 
 
+def _adam(params, lr: float) -> torch.optim.Adam:
+    """Adam, the fused implementation (one kernel for all parameters; the same update rule) where
+    this torch build has it for the device."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr)
+
+
 def _polyak(target: nn.Module, source: nn.Module, tau: float) -> None:
     with torch.no_grad():
         tp = list(target.parameters())
@@ -109,7 +119,8 @@ class QRSAC:
         self.keys = needed_keys(cfg.variant)
         self.actor = build_actor(cfg, self.obs_shapes, self.proprio_names).to(self.device)
         self.critics = nn.ModuleList([QuantileCritic(cfg.variant, cfg.preset, self.obs_shapes, self.proprio_names,
-                                                     cfg.n_quantiles, cfg.value_scale) for _ in range(2)]).to(self.device)
+                                                     cfg.n_quantiles, cfg.value_scale, cfg.critic_layer_norm)
+                                      for _ in range(2)]).to(self.device)
         self.target_critics = copy.deepcopy(self.critics)
         for p in self.target_critics.parameters():
             p.requires_grad_(False)
@@ -117,12 +128,37 @@ class QRSAC:
         if self.avg_actor is not None:
             for p in self.avg_actor.parameters():
                 p.requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
-        self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr)
+        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = _adam(self.critics.parameters(), cfg.critic_lr)
         self.taus = L.midpoint_taus(cfg.n_quantiles, device=self.device)
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(0 if seed is None else seed)
         self.grad_steps = 0
+        self.teacher: Actor | None = None
+
+    # ---- teacher-student ----
+    def set_teacher(self, teacher_actor: Actor) -> None:
+        """A frozen actor (a privileged agent's) whose deterministic actions on the batch's
+        observations the actor is distilled toward (`AgentConfig.distil_weight`). The replay of a
+        vision agent stores the course points for its critic, so the teacher labels every sampled
+        state, including the ones the student itself drove into (DAgger through the replay)."""
+        missing = [k for k in teacher_actor.inputs.keys if k not in self.keys]
+        if missing:
+            raise ValueError(f"the teacher reads {missing}, which this agent's replay does not store "
+                             f"(it stores {list(self.keys)})")
+        self.teacher = teacher_actor.to(self.device).eval()
+        for p in self.teacher.parameters():
+            p.requires_grad_(False)
+
+    def init_critics_from(self, learner_state: dict) -> None:
+        """Start the critics and target critics from another learner's (the teacher's: same inputs,
+        same sizes), so the student's actor learns from a critic that already knows the task."""
+        try:
+            self.critics.load_state_dict(learner_state["critics"])
+            self.target_critics.load_state_dict(learner_state["target_critics"])
+        except RuntimeError as exc:
+            raise ValueError("the teacher's critics do not fit this agent's (same preset, quantiles and "
+                             f"--critic-layer-norm needed): {exc}") from None
 
     # ---- sizes ----
     def parameter_counts(self) -> dict[str, int]:
@@ -187,12 +223,26 @@ class QRSAC:
         actor_loss = L.actor_loss(logp, q, cfg.alpha)
         raw_sq = (raw * raw).mean()
         loss = actor_loss + cfg.pre_tanh_reg * raw_sq if cfg.pre_tanh_reg > 0 else actor_loss
+        distil_w = cfg.distil_weight_at(self.grad_steps) if self.teacher is not None else 0.0
+        distil = None
+        if distil_w > 0:
+            with torch.no_grad():
+                teacher_a = self.teacher(obs).mode
+            distil = L.distillation_loss(dist.mode, teacher_a)
+            loss = loss + distil_w * q.detach().abs().mean() * distil
+        bc_w = cfg.demo_bc_weight_at(self.grad_steps) if "demo" in batch else 0.0
+        bc = None
+        if bc_w > 0:
+            rows = torch.as_tensor(batch["demo"], device=self.device)
+            if bool(rows.any()):
+                bc = L.distillation_loss(dist.mode[rows], a[rows])
+                loss = loss + bc_w * q.detach().abs().mean() * bc
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.actor_grad_clip > 0:
             actor_gn = nn.utils.clip_grad_norm_(self.actor.parameters(), cfg.actor_grad_clip)
         else:
-            actor_gn = torch.sqrt(sum((p.grad.detach() ** 2).sum() for p in self.actor.parameters() if p.grad is not None))
+            actor_gn = nn.utils.get_total_norm([p.grad for p in self.actor.parameters() if p.grad is not None])
         self.actor_opt.step()
         for p in self.critics.parameters():
             p.requires_grad_(True)
@@ -210,6 +260,8 @@ class QRSAC:
                 "entropy_estimate": float(-logp.mean()),
                 "policy_scale": float(dist.scale.mean()), "critic_grad_norm": float(critic_gn),
                 "actor_grad_norm": float(actor_gn), "actor_pre_tanh_abs_max": float(raw.abs().max()),
+                **({"distil_mse": float(distil), "distil_weight": distil_w} if distil is not None else {}),
+                **({"demo_bc_mse": float(bc), "demo_bc_weight": bc_w} if bc is not None else {}),
             }
 
     # ---- checkpoints ----

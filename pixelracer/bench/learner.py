@@ -45,7 +45,7 @@ def measure(preset: str, agent: str, device: str, seconds: float, max_steps: int
     for _ in range(warmup):
         learner.update(batch)
     sync()
-    steps, t0 = 0, time.perf_counter()
+    steps, t0, c0 = 0, time.perf_counter(), time.process_time()
     while True:
         learner.update(batch)
         steps += 1
@@ -53,7 +53,11 @@ def measure(preset: str, agent: str, device: str, seconds: float, max_steps: int
         dt = time.perf_counter() - t0
         if (max_steps is not None and steps >= max_steps) or (max_steps is None and dt >= seconds):
             break
-    return {"grad_steps_per_s": round(steps / dt, 2), "batch": cfg.batch_size, "agent": agent,
+    cpu = time.process_time() - c0
+    # steps per CPU-second of this process: on a shared or loaded machine the wall-clock rate falls with
+    # the load, this one much less (with one thread it is the rate the step would have on an idle core)
+    return {"grad_steps_per_s": round(steps / dt, 2), "grad_steps_per_cpu_s": round(steps / max(cpu, 1e-9), 2),
+            "batch": cfg.batch_size, "agent": agent,
             "device": device, "steps_timed": steps, "parameters": learner.parameter_counts()}
 
 

@@ -2,6 +2,7 @@
 
     pixelracer train --scenario monza --agent vision --preset compact --hours 2 --out runs/x
     pixelracer train --out runs/x --resume            # continue (the saved config is reused)
+    pixelracer train --recipe teacher-student --agent vision --hours 3 --out runs/ts   # teacher, then student
 """
 from __future__ import annotations
 
@@ -20,9 +21,16 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..train.config import TrainConfig, given_options
+    from ..train.config import TrainConfig, given_options, with_recipe
     from ..train.loop import train
+    from ..train.recipe import needs_teacher_stage, train_teacher_student
     given = given_options(args)
+    two_stage = os.path.join(given.get("out", TrainConfig.out), "recipe.json")
+    if given.get("resume") and os.path.isfile(two_stage):
+        with open(two_stage) as f:
+            given = {**json.load(f), **{k: v for k, v in given.items() if k != "resume"}}
+    if needs_teacher_stage(given):
+        return _report_stages(train_teacher_student(given), args.json)
     if given.get("resume"):
         out = given.get("out", TrainConfig.out)
         saved = os.path.join(out, "config.json")
@@ -34,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         base.update(given)
         cfg = TrainConfig.from_dict(base)
     else:
-        cfg = TrainConfig(**given)
+        cfg = with_recipe(given)
     try:
         summary = train(cfg)
     except FileExistsError as exc:
@@ -52,4 +60,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"last evaluation: best valid lap {last['eval_best_valid_lap_s']:.3f} s")
         elif "eval_progress_m" in last:
             print(f"last evaluation: progress {last['eval_progress_m']:.0f} m, no valid lap yet")
+    return 0
+
+
+def _report_stages(summaries: dict, as_json: bool) -> int:
+    if as_json:
+        print(json.dumps(summaries, indent=2, default=str))
+        return 0
+    for name, s in summaries.items():
+        last = s.get("last_eval") or {}
+        best = last.get("eval_best_valid_lap_s")
+        print(f"{name}: {'interrupted' if s['interrupted'] else 'finished'}, {s['epochs']} epochs, "
+              f"{s['grad_steps']:,} gradient steps in {s['wall_s']:.0f} s; checkpoint {s['checkpoint']}"
+              + (f"; last evaluation's best valid lap {best:.3f} s" if best is not None else ""))
     return 0

@@ -73,3 +73,26 @@ def env_config_from_checkpoint(ck: dict):
     if isinstance(env_d.get("latency_frames"), list):
         env_d["latency_frames"] = tuple(env_d["latency_frames"])
     return EnvConfig(**env_d)
+
+
+POLICY_KEYS = ("actor", "avg_actor")
+
+
+def export_policy(checkpoint: str, out: str) -> dict:
+    """Write a policy-only copy of `checkpoint` to `out` (atomically): the actor and the averaged actor,
+    with the agent config, observation shapes, proprio names, env config, resolved run config and the
+    run's counters, but no critics, optimisers or replay. `pixelracer eval`, `video` and the analysis
+    commands load it like any checkpoint. Returns a summary (sizes, what was kept)."""
+    ck = load_checkpoint(checkpoint)
+    learner = {k: v for k, v in ck["learner"].items() if k in POLICY_KEYS}
+    state = dict(ck.get("train_state", {}))
+    history = state.pop("history", [])
+    state["last_eval"] = history[-1] if history else None
+    payload = {"learner": learner, "agent_config": ck["agent_config"], "obs_shapes": ck["obs_shapes"],
+               "proprio_names": ck.get("proprio_names"), "env_config": ck["env_config"],
+               "config": ck.get("config"), "train_state": state, "reason": "policy",
+               "exported_from": os.path.abspath(checkpoint)}
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    atomic_torch_save(payload, out)
+    return {"checkpoint": out, "bytes": os.path.getsize(out), "kept": sorted(learner),
+            "grad_steps": state.get("grad_steps"), "epoch": state.get("epoch")}

@@ -14,7 +14,22 @@ from dataclasses import dataclass, field, fields
 from ..agent.config import DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
 
 
-WARMUP_DRIVERS = ("random", "builtin")
+WARMUP_DRIVERS = ("random", "builtin", "teacher")
+RECIPES = ("paper", "teacher-student")
+
+# What `--recipe` sets where the command line does not (docs/training.md, 'Recipes'). `paper` is the
+# dataclass's defaults; `teacher-student` is issue 14's CPU recipe (benchmarks/teacher_student/).
+RECIPE_DEFAULTS: dict[str, dict] = {
+    "paper": {},
+    "teacher-student": {
+        "num_envs": 64, "utd": 0.05, "warmup_steps": 40000, "warmup_driver": "builtin",
+    },
+}
+# ... and for a student (an image agent with --teacher): the teacher drives the warm-up, its critics
+# start the student's, and its actions are distilled into the student's actor
+# (and a quarter of each batch from the teacher's warm-up, cloned for the first 20,000 steps)
+STUDENT_DEFAULTS = {"warmup_driver": "teacher", "distil_weight": 1.0, "distil_weight_final": 0.1,
+                    "distil_anneal_steps": 60000, "demo_share": 0.25, "demo_bc_weight": 1.0, "demo_bc_steps": 20000}
 
 
 def _f(default, help: str, **kw):
@@ -42,6 +57,17 @@ class TrainConfig:
     std_min: float | None = _f(None, "lower bound of the policy's scale (default: the preset's)")
     actor_avg_tau: float | None = _f(None, "rate of the averaged actor that evaluations drive, 0: evaluate the "
                                            "current actor (default: the preset's, 0 paper / 0.001 compact)")
+    critic_layer_norm: bool | None = _f(None, "LayerNorm in the critics' hidden layers (default: off; a student's "
+                                              "must match its teacher's)")
+    distil_weight: float | None = _f(None, "weight of the distillation of --teacher's actions into the actor, in units "
+                                           "of mean|Q| (default 0; 1 for a teacher-student student)")
+    distil_weight_final: float | None = _f(None, "the distillation weight falls linearly to this (default 0; 0.1 "
+                                                 "for a student)")
+    distil_anneal_steps: int | None = _f(None, "gradient steps of that fall (default 0: constant; 60000 for a student)")
+    demo_bc_weight: float | None = _f(None, "behaviour cloning of the --demo-share demonstrations in each batch, in "
+                                            "units of mean|Q| (default 0)")
+    demo_bc_steps: int | None = _f(None, "the cloning weight falls linearly to 0 over this many gradient steps "
+                                         "(default 0: constant)")
     lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
                               "of --hours (1: constant, the paper)")
     lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
@@ -55,7 +81,19 @@ class TrainConfig:
     warmup_steps: int = _f(5000, "environment steps of uniform random actions before learning")
     warmup_driver: str = _f("random", "what acts during the warm-up: random (uniform actions, as the paper) or "
                                       "builtin (the built-in AI with --warmup-noise, seeding the replay with driving)")
-    warmup_noise: float = _f(0.15, "std of the Gaussian noise added to the built-in AI's warm-up actions")
+    warmup_noise: float = _f(0.15, "std of the Gaussian noise added to the built-in AI's (or teacher's) warm-up "
+                                   "actions")
+    recipe: str = _f("paper", "training recipe: paper (the paper's, with the options as given) or teacher-student "
+                              "(demonstrations in every batch, LayerNorm critics, a privileged teacher distilled "
+                              "into the vision agent; docs/training.md)", choices=RECIPES)
+    teacher: str | None = _f(None, "checkpoint of a privileged agent: its critics start this agent's, it drives "
+                                   "the warm-up (--warmup-driver teacher) and its actions are distilled into "
+                                   "this agent's actor (--distil-weight)")
+    teacher_hours: float = _f(0.0, "with --recipe teacher-student and an image agent but no --teacher: first train "
+                                   "the privileged teacher for this many hours into OUT/teacher, then the "
+                                   "student into OUT/student (0: half of --hours)")
+    demo_share: float = _f(0.0, "share of every batch drawn from the warm-up's demonstrations, kept in their own "
+                                "replay (RLPD; 0: none, the warm-up only seeds the replay)")
     # replay
     replay_gb: float = _f(2.0, "replay memory budget in GB (sets the capacity)")
     replay_capacity: int = _f(0, "replay capacity in transitions (0: from --replay-gb)")
@@ -81,6 +119,10 @@ class TrainConfig:
     worker_cpus: float = _f(1.0, "CPUs Ray reserves for each rollout or evaluation worker")
 
     def __post_init__(self):
+        for f in fields(self):   # NaN and infinity pass every comparison below, so reject them first
+            v = getattr(self, f.name)
+            if _type_of(f) is float and isinstance(v, (int, float)) and not math.isfinite(v):
+                raise ValueError(f"{f.name} (--{f.name.replace('_', '-')}) must be a finite number, got {v}")
         check_choice("agent variant", self.agent, VARIANTS)
         check_choice("preset", self.preset, PRESETS)
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
@@ -103,6 +145,20 @@ class TrainConfig:
         if self.workers == 0 and (self.ray_address or self.sync):
             raise ValueError("--ray-address and --sync need --workers N (N >= 1)")
         check_choice("warm-up driver", self.warmup_driver, WARMUP_DRIVERS)
+        if self.warmup_driver == "teacher" and not self.teacher:
+            raise ValueError("--warmup-driver teacher needs --teacher CHECKPOINT")
+        if not 0.0 <= self.demo_share < 1.0:
+            raise ValueError(f"demo_share must lie in [0, 1), got {self.demo_share}")
+        if (self.demo_bc_weight or 0) > 0 and self.demo_share <= 0:
+            raise ValueError("--demo-bc-weight clones the demonstrations in each batch: it needs --demo-share > 0")
+        if self.demo_share > 0 and self.warmup_driver == "random":
+            raise ValueError("--demo-share keeps demonstrations: it needs --warmup-driver builtin or teacher")
+        if self.teacher and self.workers > 0:
+            raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
+        if self.teacher and self.agent == "privileged":
+            raise ValueError("--teacher trains a student with images: use --agent vision (or symmetric)")
+        if self.teacher_hours < 0 or not math.isfinite(self.teacher_hours):
+            raise ValueError(f"teacher_hours must be a finite number >= 0, got {self.teacher_hours}")
         if self.warmup_noise < 0:
             raise ValueError(f"warmup_noise must be >= 0, got {self.warmup_noise}")
         if self.workers > 0 and self.warmup_driver != "random":
@@ -138,7 +194,12 @@ class TrainConfig:
     def agent_config(self) -> AgentConfig:
         return AgentConfig.from_preset(self.preset, self.agent, distribution=self.distribution,
                                        batch_size=self.batch_size, actor_lr=self.actor_lr, critic_lr=self.critic_lr,
-                                       std_min=self.std_min, actor_avg_tau=self.actor_avg_tau)
+                                       std_min=self.std_min, actor_avg_tau=self.actor_avg_tau,
+                                       critic_layer_norm=self.critic_layer_norm,
+                                       distil_weight=self.distil_weight if self.teacher else None,
+                                       distil_weight_final=self.distil_weight_final,
+                                       distil_anneal_steps=self.distil_anneal_steps,
+                                       demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps)
 
     def env_config(self):
         from ..env import EnvConfig
@@ -197,8 +258,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def from_args(args: argparse.Namespace) -> TrainConfig:
-    given = {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}
-    return TrainConfig(**given)
+    return with_recipe(given_options(args))
+
+
+def with_recipe(given: dict) -> TrainConfig:
+    """The config of the options `given`, with their recipe's defaults wherever an option is not given."""
+    recipe = given.get("recipe", TrainConfig.recipe)
+    check_choice("recipe", recipe, RECIPES)
+    base = dict(RECIPE_DEFAULTS[recipe])
+    if recipe == "teacher-student" and given.get("teacher"):
+        base.update(STUDENT_DEFAULTS)
+    base.update(given)
+    return TrainConfig(**base)
 
 
 def given_options(args: argparse.Namespace) -> dict:

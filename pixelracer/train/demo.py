@@ -46,3 +46,22 @@ class DemoDriver:
     def episodes_ended(self, cars) -> None:
         """Cars whose episode just ended (their next observation is a fresh start)."""
         self.fresh[np.asarray(cars)] = True
+
+
+class TeacherDriver:
+    """A batch driver for `Collector.collect(demo=...)`: a trained policy (a privileged teacher) drives
+    every car with its deterministic actions plus Gaussian noise of std `noise`."""
+
+    def __init__(self, policy, noise: float = 0.15, seed: int | None = None):
+        self.policy = policy
+        self.noise = float(noise)
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: dict[str, np.ndarray], infos: dict) -> np.ndarray:
+        actions = self.policy.act(obs, deterministic=True).astype(np.float64)
+        if self.noise > 0:
+            actions += self.rng.normal(0.0, self.noise, actions.shape)
+        return np.clip(actions, -1.0, 1.0).astype(np.float32)
+
+    def episodes_ended(self, cars) -> None:
+        """Nothing to reset: the policy reads only the observation."""

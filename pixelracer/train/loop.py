@@ -74,15 +74,32 @@ def _progress(total_s: float | None, enabled: bool):
                 file=sys.stderr)
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _stop_on_sigterm():
+    """Make SIGTERM (a scheduler's or `kill`'s stop; background jobs of a shell ignore SIGINT) end
+    training like Ctrl-C, with a checkpoint. Returns the previous handler (None off the main thread)."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
 def prepare_run_folder(cfg: TrainConfig) -> str:
+    """Check the run folder `cfg.out` (new and empty, or holding last.pt with --resume) and return the
+    checkpoint path. It creates nothing: the folder is made only once every option and input has been
+    checked (just before config.json is written), so a rejected run leaves nothing behind."""
     out = cfg.out
     last = os.path.join(out, "last.pt")
     if cfg.resume:
         if not os.path.isfile(last):
             raise FileNotFoundError(f"--resume: no checkpoint {last!r} to resume from")
+    elif os.path.exists(out) and not os.path.isdir(out):
+        raise FileExistsError(f"--out {out!r} is a file, not a run folder; choose another --out")
     elif os.path.exists(out) and os.listdir(out):
         raise FileExistsError(f"run folder {out!r} exists; pass --resume to continue it or choose another --out")
-    os.makedirs(out, exist_ok=True)
     return last
 
 
@@ -112,6 +129,13 @@ def train(cfg: TrainConfig) -> dict:
     policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
     collector = Collector(env, policy, keys, seed=cfg.seed)
     state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
+    teacher = load_teacher(cfg.teacher, env_cfg, obs_shapes) if cfg.teacher else None
+    if teacher is not None:
+        learner.set_teacher(teacher["actor"])
+        if not cfg.resume:
+            learner.init_critics_from(teacher["learner"])
+    demo_replay = make_demo_replay(cfg, specs, agent_cfg) if cfg.demo_share > 0 else None
+    demo_path = os.path.join(cfg.out, "demo_replay.npz")
     replay_restored = False
     if cfg.resume:
         ck = load_checkpoint(last_path, map_location=cfg.device)
@@ -121,6 +145,8 @@ def train(cfg: TrainConfig) -> dict:
         if os.path.isfile(rp):
             replay.load(rp)
             replay_restored = True
+        if demo_replay is not None and os.path.isfile(demo_path):
+            demo_replay.load(demo_path)
     min_replay = learning_starts(agent_cfg.batch_size, replay.capacity, cfg.warmup_steps,
                                  cfg.resume and not replay_restored)
     collector.set_weights(learner.policy_weights())
@@ -128,9 +154,13 @@ def train(cfg: TrainConfig) -> dict:
     if cfg.warmup_driver == "builtin" and state["env_steps"] < cfg.warmup_steps:
         from .demo import DemoDriver
         demo = DemoDriver(env, cfg.warmup_noise, seed=cfg.seed)
+    elif cfg.warmup_driver == "teacher" and state["env_steps"] < cfg.warmup_steps:
+        from .demo import TeacherDriver
+        demo = TeacherDriver(teacher["policy"], cfg.warmup_noise, seed=cfg.seed)
     resolved = cfg.resolved()
     resolved["replay"] = {"capacity": replay.capacity, "gb": replay.nbytes() / 1e9, "streams": replay.S}
     resolved["parameters"] = learner.parameter_counts()
+    os.makedirs(cfg.out, exist_ok=True)             # only now: everything above has been checked
     atomic_json(resolved, os.path.join(cfg.out, "config.json"))
     writer = _Writer(os.path.join(cfg.out, "tb"))
 
@@ -155,6 +185,7 @@ def train(cfg: TrainConfig) -> dict:
     epoch_grad = state["grad_steps"] - state["epoch"] * cfg.epoch_steps
     interrupted = False
     old_handler = signal.getsignal(signal.SIGINT)
+    old_term = _stop_on_sigterm()
 
     def done() -> bool:
         if cfg.epochs and state["epoch"] >= cfg.epochs:
@@ -166,7 +197,11 @@ def train(cfg: TrainConfig) -> dict:
             warm = state["env_steps"] < cfg.warmup_steps
             chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
+            if warm and demo_replay is not None:
+                demo_replay.add_chunk(chunk)
             state["env_steps"] += chunk.num_steps
+            if demo_replay is not None and warm and state["env_steps"] >= cfg.warmup_steps:
+                demo_replay.save(demo_path)          # the demonstrations never change after the warm-up
             for ret, ln in zip(chunk.episode_returns, chunk.episode_lengths):
                 writer.scalar("collect/episode_return", ret, state["env_steps"])
                 writer.scalar("collect/episode_length", ln, state["env_steps"])
@@ -176,7 +211,7 @@ def train(cfg: TrainConfig) -> dict:
             while grad_debt >= 1.0:
                 grad_debt -= 1.0
                 learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - start_wall) / 3600.0))
-                m = learner.update(replay.sample(agent_cfg.batch_size))
+                m = learner.update(sample_batch(replay, demo_replay, agent_cfg.batch_size, cfg.demo_share))
                 state["grad_steps"] += 1
                 epoch_grad += 1
                 for k, v in m.items():
@@ -212,12 +247,16 @@ def train(cfg: TrainConfig) -> dict:
     finally:
         signal.signal(signal.SIGINT, old_handler)
         state["wall_s"] = time.perf_counter() - start_wall
-        # on Ctrl-C, ignore a second one until the checkpoint is written
+        # on Ctrl-C (or SIGTERM), ignore a second one until the checkpoint is written
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
             checkpoint("interrupted" if interrupted else "end")
         finally:
             signal.signal(signal.SIGINT, old_handler)
+            if old_term is not None:
+                signal.signal(signal.SIGTERM, old_term)
             writer.close()
             if bar is not None:
                 bar.close()
@@ -226,6 +265,60 @@ def train(cfg: TrainConfig) -> dict:
                "last_eval": state["history"][-1] if state["history"] else None}
     atomic_json(summary, os.path.join(cfg.out, "summary.json"))
     return summary
+
+
+def make_demo_replay(cfg: TrainConfig, specs, agent_cfg) -> SequenceReplay:
+    """The demonstration replay: holds the whole warm-up (and the episode-end slots) for good."""
+    slack = cfg.num_envs * (agent_cfg.n_step + 3)
+    capacity = int(cfg.warmup_steps * 1.1) + slack
+    check_fits(capacity, specs)
+    return SequenceReplay(cfg.num_envs, specs, capacity, agent_cfg.n_step, agent_cfg.gamma, seed=cfg.seed + 7,
+                          check_memory=False)
+
+
+def merge_batches(a: dict, b: dict) -> dict:
+    """Two replay batches as one (rows of `a`, then of `b`)."""
+    out = {}
+    for k, v in a.items():
+        out[k] = merge_batches(v, b[k]) if isinstance(v, dict) else np.concatenate([v, b[k]])
+    return out
+
+
+def sample_batch(replay: SequenceReplay, demo_replay: SequenceReplay | None, batch_size: int,
+                 demo_share: float) -> dict:
+    """A batch of `batch_size`: round(demo_share * batch_size) rows from the demonstrations (RLPD's
+    symmetric sampling, at a fixed share), the rest from the replay."""
+    n_demo = int(round(demo_share * batch_size)) if demo_replay is not None and len(demo_replay) > 0 else 0
+    if n_demo == 0:
+        return replay.sample(batch_size)
+    batch = merge_batches(replay.sample(batch_size - n_demo), demo_replay.sample(n_demo))
+    batch["demo"] = np.arange(batch_size) >= batch_size - n_demo        # rows from the demonstrations
+    return batch
+
+
+def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
+    """A privileged checkpoint as a teacher: its actor (frozen, on the learner's side), a `Policy` of it
+    for the warm-up, and its learner state (for the critics). The teacher must have been trained on
+    the same track, car and tyre, and see observations of the same shapes."""
+    from ..agent import AgentConfig
+    from ..agent.qrsac import build_actor
+    from .checkpoint import env_config_from_checkpoint, policy_from_checkpoint
+    policy, ck = policy_from_checkpoint(path)
+    tcfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
+    if tcfg.variant != "privileged":
+        raise ValueError(f"--teacher {path!r} is a {tcfg.variant!r} agent; a teacher must be privileged")
+    mine, theirs = env_cfg.resolved(), env_config_from_checkpoint(ck).resolved()
+    differ = [k for k in ("track", "car", "tyre") if mine[k] != theirs[k]]
+    if differ:
+        raise ValueError(f"--teacher {path!r} was trained on another task ({', '.join(f'{k} {theirs[k]!r}' for k in differ)}; "
+                         f"this run: {', '.join(f'{k} {mine[k]!r}' for k in differ)})")
+    for k in ("course", "proprio"):
+        if tuple(ck["obs_shapes"][k]) != tuple(obs_shapes[k]):
+            raise ValueError(f"--teacher {path!r} sees {k} of shape {tuple(ck['obs_shapes'][k])}, this env "
+                             f"{tuple(obs_shapes[k])}")
+    actor = build_actor(tcfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"))
+    actor.load_state_dict(ck["learner"]["avg_actor" if policy.weights == "average" else "actor"])
+    return {"actor": actor, "policy": policy, "learner": ck["learner"], "path": path}
 
 
 def is_new_best(state: dict, entry: dict) -> bool:

@@ -1,0 +1,37 @@
+"""`pixelracer export`: a policy-only file that drives exactly like the checkpoint it came from."""
+import numpy as np
+import pytest
+import torch
+
+from pixelracer.cli import main
+from pixelracer.train import TrainConfig, policy_from_checkpoint, train
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export") / "run"
+    cfg = TrainConfig(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                      agent="privileged", epochs=1, grad_steps_per_epoch=20, warmup_steps=300, num_envs=2,
+                      batch_size=32, eval_laps=0, threads=1, replay_capacity=20_000, progress=False, out=str(out))
+    return train(cfg)["checkpoint"]
+
+
+def test_exported_policy_acts_like_the_checkpoint(tiny_checkpoint, tmp_path, capsys):
+    out = tmp_path / "policy.pt"
+    assert main(["export", "--checkpoint", tiny_checkpoint, "--out", str(out)]) == 0
+    assert "actor, avg_actor" in capsys.readouterr().out
+    saved = torch.load(out, weights_only=False)
+    assert set(saved["learner"]) == {"actor", "avg_actor"}       # no critics, optimisers or replay
+    rng = np.random.default_rng(0)
+    obs = {"proprio": rng.normal(size=(5, 17)).astype(np.float32),
+           "course": (rng.normal(size=(5, 531)) * 10).astype(np.float32)}
+    for weights in ("average", "current"):
+        a, _ = policy_from_checkpoint(tiny_checkpoint, weights=weights)
+        b, _ = policy_from_checkpoint(str(out), weights=weights)
+        assert np.array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
+
+
+def test_export_rejects_a_bad_output_name(tiny_checkpoint, tmp_path, capsys):
+    assert main(["export", "--checkpoint", tiny_checkpoint, "--out", str(tmp_path / "p.zip")]) == 2
+    assert "ends in .pt" in capsys.readouterr().err
+    assert main(["export", "--checkpoint", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "p.pt")]) == 2

@@ -1,0 +1,207 @@
+"""The teacher-student recipe: unit checks of its pieces and a CI-sized learning test on the oval.
+
+The learning test trains a privileged teacher from the built-in AI's demonstrations, then two vision
+students for the same number of gradient steps from the same demonstration warm-up: one with the
+teacher (critics started from the teacher's, the teacher's actions distilled into its actor), one
+without. The student with the teacher must drive clearly further in 30 s.
+"""
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from pixelracer.agent import QRSAC, AgentConfig
+from pixelracer.agent.losses import distillation_loss
+from pixelracer.agent.networks import Actor
+from pixelracer.train import fixed_horizon_return, policy_from_checkpoint, train
+from pixelracer.train.checkpoint import env_config_from_checkpoint
+from pixelracer.train.config import TrainConfig, with_recipe
+from pixelracer.train.loop import merge_batches, sample_batch
+from pixelracer.train.recipe import needs_teacher_stage, stage_configs
+
+OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
+SHAPES = {"image": (64, 64, 3), "proprio": (17,), "course": (531,)}
+
+
+def test_distillation_loss_on_known_values():
+    s = torch.tensor([[0.0, 1.0], [0.5, -0.5]])
+    t = torch.tensor([[1.0, 1.0], [0.5, 0.5]])
+    assert distillation_loss(s, t).item() == pytest.approx((1.0 + 1.0) / 2)
+
+
+def test_distil_weight_anneals_linearly():
+    cfg = AgentConfig.from_preset("compact", "vision", distil_weight=1.0, distil_weight_final=0.2,
+                                  distil_anneal_steps=100)
+    assert cfg.distil_weight_at(0) == 1.0
+    assert cfg.distil_weight_at(50) == pytest.approx(0.6)
+    assert cfg.distil_weight_at(1000) == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="distil_weight"):
+        AgentConfig(distil_weight=float("nan"))
+
+
+def _random_batch(rng, b=32):
+    def obs():
+        return {"image": rng.integers(0, 256, (b, 64, 64, 3), dtype=np.uint8),
+                "proprio": rng.normal(size=(b, 17)).astype(np.float32),
+                "course": (rng.normal(size=(b, 531)) * 20).astype(np.float32)}
+    return {"obs": obs(), "next_obs": obs(), "action": rng.uniform(-1, 1, (b, 2)).astype(np.float32),
+            "returns": rng.normal(size=b).astype(np.float32), "discount": np.full(b, 0.93, np.float32),
+            "steps": np.full(b, 7)}
+
+
+def test_student_is_pulled_toward_the_teacher():
+    """With a large distillation weight, a few hundred steps bring the student's actions to the teacher's."""
+    torch.manual_seed(0)
+    teacher = Actor("privileged", "compact", SHAPES)
+    with torch.no_grad():                               # a teacher with a definite opinion: steer right, throttle
+        teacher.head[-1].bias.copy_(torch.tensor([0.6, 1.5, 0.0, 0.0]))
+    cfg = AgentConfig.from_preset("compact", "vision", batch_size=32, distil_weight=50.0)
+    learner = QRSAC(cfg, SHAPES, seed=0)
+    learner.set_teacher(teacher)
+    batch = _random_batch(np.random.default_rng(0))
+    obs = {k: torch.as_tensor(v) for k, v in batch["obs"].items()}
+
+    def gap():
+        with torch.no_grad():
+            return float(((learner.actor(obs).mode - teacher(obs).mode) ** 2).sum(-1).mean())
+    before = gap()
+    metrics = {}
+    for _ in range(150):
+        metrics = learner.update(batch)
+    assert "distil_mse" in metrics and metrics["distil_weight"] == 50.0
+    assert gap() < 0.1 * before
+
+
+def test_demo_rows_are_cloned_and_only_they():
+    """With --demo-bc-weight, the actor's actions on the demonstration rows move to the demonstrated ones."""
+    cfg = AgentConfig.from_preset("compact", "privileged", batch_size=32, demo_bc_weight=50.0)
+    learner = QRSAC(cfg, {"proprio": (17,), "course": (531,)}, seed=0)
+    rng = np.random.default_rng(1)
+    batch = _random_batch(rng)
+    for part in ("obs", "next_obs"):
+        batch[part].pop("image")
+    batch["action"][:] = [0.7, -0.4]
+    batch["demo"] = np.arange(32) >= 24
+    obs = {k: torch.as_tensor(v) for k, v in batch["obs"].items()}
+    for _ in range(150):
+        m = learner.update(batch)
+    assert m["demo_bc_weight"] == 50.0
+    with torch.no_grad():
+        mode = learner.actor(obs).mode.numpy()
+    assert np.abs(mode[24:] - [0.7, -0.4]).max() < 0.1
+    assert AgentConfig(demo_bc_weight=2.0, demo_bc_steps=10).demo_bc_weight_at(5) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="demo-share"):
+        TrainConfig(demo_bc_weight=1.0)
+
+
+def test_teacher_must_see_what_the_replay_stores():
+    cfg = AgentConfig.from_preset("compact", "privileged")
+    learner = QRSAC(cfg, {"proprio": (17,), "course": (531,)}, seed=0)
+    vision_actor = Actor("vision", "compact", SHAPES)
+    with pytest.raises(ValueError, match="does not store"):
+        learner.set_teacher(vision_actor)
+
+
+def test_critics_start_from_the_teachers():
+    t = QRSAC(AgentConfig.from_preset("compact", "privileged", critic_layer_norm=True), SHAPES, seed=1)
+    s = QRSAC(AgentConfig.from_preset("compact", "vision", critic_layer_norm=True), SHAPES, seed=2)
+    s.init_critics_from(t.state_dict())
+    for a, b in zip(s.critics.parameters(), t.critics.parameters()):
+        assert torch.equal(a, b)
+    plain = QRSAC(AgentConfig.from_preset("compact", "vision"), SHAPES, seed=2)
+    with pytest.raises(ValueError, match="layer-norm"):
+        plain.init_critics_from(t.state_dict())
+
+
+def test_demo_share_mixes_batches():
+    class Fake:
+        def __init__(self, value):
+            self.value = value
+
+        def __len__(self):
+            return 10
+
+        def sample(self, n):
+            return {"obs": {"proprio": np.full((n, 1), self.value)}, "action": np.full((n, 2), self.value)}
+    b = sample_batch(Fake(0.0), Fake(1.0), 256, 0.25)
+    assert b["action"].shape == (256, 2) and b["action"][:, 0].sum() == 64
+    assert b["obs"]["proprio"].sum() == 64
+    assert merge_batches({"a": np.zeros(2)}, {"a": np.ones(3)})["a"].tolist() == [0, 0, 1, 1, 1]
+    assert sample_batch(Fake(0.0), None, 8, 0.5)["action"].sum() == 0
+
+
+def test_recipe_sets_defaults_and_given_options_win():
+    c = with_recipe({"recipe": "teacher-student", "agent": "privileged", "utd": 0.1})
+    assert c.num_envs == 64 and c.warmup_steps == 40000 and c.warmup_driver == "builtin" and c.utd == 0.1
+    assert with_recipe({}).demo_share == 0.0                      # the paper's recipe is unchanged
+    s = with_recipe({"recipe": "teacher-student", "agent": "vision", "teacher": "t.pt"})
+    assert s.warmup_driver == "teacher" and s.agent_config().distil_weight == 1.0 and s.demo_share == 0.25
+    assert TrainConfig(agent="vision").agent_config().distil_weight == 0.0
+    with pytest.raises(ValueError, match="needs --teacher"):
+        TrainConfig(warmup_driver="teacher")
+    with pytest.raises(ValueError, match="demo-share"):
+        TrainConfig(demo_share=0.3)
+
+
+def test_two_stage_split(tmp_path):
+    given = {"recipe": "teacher-student", "agent": "vision", "hours": 3.0, "out": str(tmp_path / "ts")}
+    assert needs_teacher_stage(given)
+    teacher, student = stage_configs(given)
+    assert teacher.agent == "privileged" and teacher.hours == 1.5 and teacher.out.endswith("teacher")
+    assert student.teacher.endswith("teacher/last.pt") and student.hours == 1.5 and student.warmup_driver == "teacher"
+    with pytest.raises(ValueError, match="--hours"):
+        stage_configs({**given, "hours": 0.0})
+    assert not (tmp_path / "ts").exists()              # nothing written by a rejected or planned run
+
+
+def _progress_from_20_ms(checkpoint) -> float:
+    pol, ck = policy_from_checkpoint(checkpoint, weights="current")
+    return fixed_horizon_return(env_config_from_checkpoint(ck), pol.driver(deterministic=True), 300, (0.0, 300.0),
+                                speed=20.0)["progress_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_student_with_teacher_drives_better_than_without(tmp_path):
+    t0 = time.perf_counter()
+    common = dict(**OVAL, recipe="teacher-student", preset="compact", num_envs=16, chunk_steps=8, batch_size=128,
+                  eval_laps=0, threads=1, replay_capacity=60_000, progress=False, seed=0, warmup_noise=0.3)
+    teacher = with_recipe(dict(common, agent="privileged", warmup_steps=10_000, utd=0.1, grad_steps_per_epoch=1000,
+                               epochs=3, out=str(tmp_path / "teacher")))
+    t_ck = train(teacher)["checkpoint"]
+    t1 = time.perf_counter()
+    student = dict(common, agent="vision", warmup_steps=2_000, utd=0.25, grad_steps_per_epoch=400, epochs=1)
+    with_t = train(with_recipe(dict(student, teacher=t_ck, out=str(tmp_path / "with"))))
+    without = train(with_recipe(dict(student, warmup_driver="builtin", out=str(tmp_path / "without"))))
+    p_teacher = _progress_from_20_ms(t_ck)
+    p_with = _progress_from_20_ms(with_t["checkpoint"])
+    p_without = _progress_from_20_ms(without["checkpoint"])
+    print(f"\n30 s from 20 m/s: teacher {p_teacher:.0f} m, student with teacher {p_with:.0f} m, without "
+          f"{p_without:.0f} m; teacher {t1 - t0:.0f} s, students {time.perf_counter() - t1:.0f} s")
+    assert p_with > p_without + 150.0
+
+
+def test_sigterm_ends_training_with_a_checkpoint(tmp_path):
+    """A background run stopped with SIGTERM (shells' background jobs ignore SIGINT) saves its state."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    out = tmp_path / "run"
+    code = ("from pixelracer.train import TrainConfig, train\n"
+            f"train(TrainConfig(scenario=None, track='oval', car='alfa_romeo_4c', tyre='sport_medium', "
+            f"condition='day_clear', agent='privileged', warmup_steps=200, num_envs=2, eval_laps=0, threads=1, "
+            f"batch_size=32, replay_capacity=20000, progress=False, out={str(out)!r}))\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE)
+    deadline = time.time() + 240
+    while not (out / "config.json").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.5)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=120)
+    assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
+    assert (out / "last.pt").exists() and (out / "summary.json").exists()
+    import json
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is True
+    assert os.path.getsize(out / "last.pt") > 0
