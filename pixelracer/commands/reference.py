@@ -16,6 +16,9 @@ def add_parser(sub) -> None:
     p.add_argument("--tyre", help="override the scenario's tyre compound")
     p.add_argument("--laps", type=int, default=4, help="built-in AI flying laps (best of them is reported)")
     p.add_argument("--speed-factor", type=positive_float, default=None, help="built-in AI's share of the profile speed")
+    p.add_argument("--practice-runs", type=int, default=None, metavar="N",
+                   help="practice runs of the built-in AI before its laps (default: the scenario's tuning; "
+                        "none on another track, car or tyre)")
     p.add_argument("--no-ai", action="store_true", help="only the reference lap")
     p.add_argument("--min-time", action="store_true",
                    help="refine the minimum-curvature line toward minimum lap time first (a pattern search; "
@@ -30,7 +33,8 @@ def collect(args: argparse.Namespace) -> tuple[dict, object]:
     from ..reference import reference_summary
     return reference_summary(args.scenario, track=args.track, car=args.car, tyre=args.tyre, laps=args.laps,
                              speed_factor=args.speed_factor, builtin_ai=not args.no_ai,
-                             min_time=getattr(args, "min_time", False), progress=True)
+                             min_time=getattr(args, "min_time", False), progress=True,
+                             practice_runs=getattr(args, "practice_runs", None))
 
 
 def check_plot_path(path: str) -> None:

@@ -15,7 +15,7 @@ FPS = 10  # one frame per control step
 
 def add_parameters(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="monza", help="scenario name (monza, tokyo, spa)")
-    p.add_argument("--track", help="override the scenario's track")
+    p.add_argument("--track", help="override the scenario's track (name or .yaml/.csv path)")
     p.add_argument("--car", help="override the scenario's car")
     p.add_argument("--tyre", help="override the scenario's tyre compound")
     p.add_argument("--driver", default="builtin", choices=DRIVERS, help="who drives")

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..scenarios import SCENARIOS, get_scenario
+from ..sim.track import Track, track_argument
 from .reward import RewardConfig
 
 TIMING_MODES = ("sync", "realtime")
@@ -19,10 +20,14 @@ class EnvConfig:
 
     Scenario fields (`track`, `car`, `tyre`, `condition`) default to those of `scenario`; set any
     of them to change one thing (the perturbation study's other car or time of day).
+
+    `track` is a shipped name, the path of a track file (.yaml or racetrack-database .csv; made
+    absolute here, so a saved config loads from any working directory, and checked to exist) or a
+    `Track` (recorded by its file; one built in memory works in this process but cannot be saved).
     """
 
     scenario: str | None = "monza"
-    track: str | None = None
+    track: str | Track | None = None
     car: str | None = None
     tyre: str | None = None
     condition: str | None = None
@@ -50,6 +55,8 @@ class EnvConfig:
 
     def __post_init__(self):
         self._check_finite()
+        if self.track is not None:
+            object.__setattr__(self, "track", track_argument(self.track))
         if self.scenario is not None:
             get_scenario(self.scenario)  # raises with the allowed names
         elif None in (self.track, self.car, self.tyre, self.condition):
@@ -81,8 +88,9 @@ class EnvConfig:
                 if isinstance(v, float) and not math.isfinite(v):
                     raise ValueError(f"{prefix}{f.name} must be a finite number, got {v}")
 
-    def resolved(self) -> dict[str, str]:
-        """The track, car, tyre and condition this config runs."""
+    def resolved(self) -> dict[str, str | Track]:
+        """The track, car, tyre and condition this config runs (the track a name, an absolute file
+        path or a Track built in memory)."""
         base = get_scenario(self.scenario) if self.scenario else None
         return {k: getattr(self, k) or getattr(base, k) for k in ("track", "car", "tyre", "condition")}
 
@@ -94,4 +102,8 @@ class EnvConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """The config as plain data (what runs and checkpoints save as JSON)."""
+        if isinstance(self.track, Track):
+            raise ValueError(f"track {self.track.name!r} was built in memory and cannot be saved with the config; "
+                             "write it to a .yaml file (docs/tracks.md) or load it from its .csv, and give the path")
         return dataclasses.asdict(self)

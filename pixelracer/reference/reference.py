@@ -122,7 +122,7 @@ def practice_result(ref: Reference, config: DriverConfig):
     """The `PracticeResult` of config's practice runs on ref (None without practice runs); cached."""
     if config.practice_runs < 1:
         return None
-    key = (ref.track.name, ref.track.length, ref.car.name, ref.tyre.name, ref.lap_time, config)
+    key = (_track_key(ref.track), ref.track.length, ref.car.name, ref.tyre.name, ref.lap_time, config)
     if key not in _PRACTICE_CACHE:
         from .practice import practise
         _PRACTICE_CACHE[key] = practise(ref, config)
@@ -132,13 +132,14 @@ def practice_result(ref: Reference, config: DriverConfig):
 def builtin_env(ref: Reference, protocol: FlyingLapProtocol, image: bool = False, condition: str = "day_clear",
                 **env_fields) -> RacingEnv:
     """A `RacingEnv` on the reference's track, car and tyre, long enough for the protocol."""
-    cfg = EnvConfig(scenario=None, track=_name_or_path(ref.track), car=_name_or_path(ref.car), tyre=ref.tyre.name,
+    cfg = EnvConfig(scenario=None, track=ref.track, car=ref.car.name, tyre=ref.tyre.name,
                     condition=condition, image=image, **env_fields)
     return RacingEnv(flying_lap_config(cfg, protocol, ref.track.length))
 
 
-def _name_or_path(obj) -> str:
-    return obj.name
+def _track_key(track: Track) -> str | int:
+    """A track's identity for caches: its origin (shipped name or absolute file path), else the object's id."""
+    return track.origin or id(track)
 
 
 def run_builtin_ai(ref: Reference, laps: int = 4, config: DriverConfig | None = None, record: bool = False,

@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 from typing import Any
 
 from .reference import Reference, compute_reference, driver_config_for, practice_result, run_builtin_ai, \
@@ -29,17 +30,20 @@ def task_reference(scenario: str | None, track: str | None = None, car: str | No
 
 def reference_summary(scenario: str | None, track: str | None = None, car: str | None = None,
                       tyre: str | None = None, laps: int = 4, speed_factor: float | None = None,
-                      builtin_ai: bool = True, min_time: bool = False,
-                      progress: bool = False) -> tuple[dict[str, Any], Reference]:
+                      builtin_ai: bool = True, min_time: bool = False, progress: bool = False,
+                      practice_runs: int | None = None) -> tuple[dict[str, Any], Reference]:
     """(summary, Reference): the reference lap and, with `builtin_ai`, the built-in AI's `laps` flying laps.
 
     The built-in AI drives with the scenario's tuning (`SCENARIO_DRIVERS`) unless track, car or tyre
-    override the scenario's (then `DriverConfig()`, no practice); `speed_factor` replaces its margin.
+    override the scenario's (then `DriverConfig()`, no practice); `speed_factor` replaces its margin
+    and `practice_runs` its number of practice runs (0: none).
     `min_time` first refines the racing line toward minimum lap time (slow; progress on stderr).
     The summary is what `pixelracer reference --json` prints.
     """
     if laps < 1:
         raise ValueError(f"--laps must be >= 1, got {laps}")
+    if practice_runs is not None and practice_runs < 0:
+        raise ValueError(f"--practice-runs must be >= 0, got {practice_runs}")
     ref = task_reference(scenario, track, car, tyre)
     refined = None
     if min_time:
@@ -53,6 +57,8 @@ def reference_summary(scenario: str | None, track: str | None = None, car: str |
     if builtin_ai:
         overridden = scenario is None or any((track, car, tyre))
         cfg = driver_config_for(None if overridden else scenario, speed_factor)
+        if practice_runs is not None:
+            cfg = replace(cfg, practice_runs=practice_runs)
         out.update(_builtin_ai_laps(ref, laps, cfg))
     return out, ref
 

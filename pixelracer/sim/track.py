@@ -3,11 +3,14 @@
 Tracks are YAML files in `pixelracer/sim/data/tracks/` (see `docs/tracks.md` for the format).
 `load_track(name)` returns a `Track` whose sampled arrays feed the numba kernels in
 `track_kernels`; the Python methods here are convenience wrappers for users, tests, rendering and
-plots.
+plots. A user's own track is a file (`.yaml`, or a racetrack-database `.csv`) given by its path
+wherever a track name is taken; `Track.origin` and `track_argument` are how configs record it.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -25,6 +28,9 @@ SURFACE_CODES = {"asphalt": tk.SURF_ASPHALT, "curb": tk.SURF_CURB, "grass": tk.S
 RUNOFF_SURFACES = ("grass", "gravel", "asphalt_runoff")
 SURFACE_NAMES = {v: k for k, v in SURFACE_CODES.items()} | {tk.SURF_WALL: "wall"}
 DEFAULT_DS = 1.0
+TRACK_FILE_SUFFIXES = (".yaml", ".yml", ".csv")
+# what a racetrack-database CSV gets beyond its limits (Track.from_csv's defaults, load_track's)
+CSV_RUNOFF, CSV_RUNOFF_WIDTH_M, CSV_CURB_WIDTH_M = "grass", 12.0, 1.0
 
 _TRACK_DIR = "data/tracks"
 
@@ -57,6 +63,9 @@ class Track:
         sectors: arc lengths (m) where sectors 2 and 3 start.
         clockwise: driving direction seen from above.
         meta: everything else in the file (tunnels, scenery hints, source notes), for renderers.
+        origin: what `load_track` rebuilds this track from: a shipped name, or the absolute path of
+            the file it was read from with the loader's defaults; None for a track built in memory
+            (or read with other options), which a saved config cannot name.
     """
 
     name: str
@@ -67,6 +76,7 @@ class Track:
     sectors: tuple[float, float]
     clockwise: bool
     meta: dict
+    origin: str | None = None
 
     # ---- queries (vectorised wrappers around the numba kernels) ----
     def _col(self, s, col: int) -> np.ndarray:
@@ -184,18 +194,23 @@ class Track:
             return cls.from_csv(path, ds=ds)
         desc = dict(_read_track_yaml(path))
         desc.setdefault("name", path.stem)
-        return _build_track(desc, str(path), ds)
+        track = _build_track(desc, str(path), ds)
+        return dataclasses.replace(track, origin=_absolute(path)) if ds == DEFAULT_DS else track
 
     @classmethod
     def from_csv(cls, path: str | Path, name: str | None = None, ds: float = DEFAULT_DS,
-                 runoff: str = "grass", runoff_width: float = 12.0, curb_width: float = 1.0) -> "Track":
+                 runoff: str = CSV_RUNOFF, runoff_width: float = CSV_RUNOFF_WIDTH_M,
+                 curb_width: float = CSV_CURB_WIDTH_M) -> "Track":
         """Import a closed loop in racetrack-database format (`x_m,y_m,w_tr_right_m,w_tr_left_m`).
 
         The track is flat, with curbs of `curb_width` along both limits everywhere, `runoff` of
         `runoff_width` metres beyond them and a wall at the end of the run-off.
         """
-        return _track_from_centre_points(_read_racetrack_csv(Path(path)), str(path), name or Path(path).stem,
-                                         ds, runoff, runoff_width, curb_width)
+        track = _track_from_centre_points(_read_racetrack_csv(Path(path)), str(path), name or Path(path).stem,
+                                          ds, runoff, runoff_width, curb_width)
+        defaults = (name in (None, Path(path).stem) and ds == DEFAULT_DS and runoff == CSV_RUNOFF
+                    and runoff_width == CSV_RUNOFF_WIDTH_M and curb_width == CSV_CURB_WIDTH_M)
+        return dataclasses.replace(track, origin=_absolute(Path(path))) if defaults else track
 
 
 TRACK_YAML_EXPECTED = ("a YAML mapping of track fields (name, full_name, layout, width, elevation, curbs, "
@@ -542,23 +557,88 @@ def track_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-_CACHE: dict[tuple[str, float], Track] = {}
+_CACHE: dict[tuple, Track] = {}
 
 
-def load_track(name: str, ds: float = DEFAULT_DS) -> Track:
-    """Load a shipped track by name, or any track file by path (.yaml or racetrack-database .csv)."""
+def _absolute(path: Path) -> str:
+    """The absolute, normalised form of a path (relative to the working directory now)."""
+    return os.path.abspath(os.path.expanduser(str(path)))
+
+
+def track_file(spec: str) -> Path | None:
+    """The file a track argument names (absolute), or None when it is a name rather than a path.
+
+    A path is anything ending in .yaml, .yml or .csv, or containing a path separator."""
+    seps = {"/", os.sep} | ({os.altsep} if os.altsep else set())
+    if Path(spec).suffix.lower() in TRACK_FILE_SUFFIXES or any(c in spec for c in seps):
+        return Path(_absolute(Path(spec)))
+    return None
+
+
+def _missing_file(path: Path, given: str) -> DataFileError:
+    given_note = "" if given == str(path) else f" (given as {given!r})"
+    return DataFileError(str(path), "<file>", f"track file not found{given_note}; a track is a shipped name "
+                                              f"({', '.join(track_names())}) or the path of a .yaml or "
+                                              "racetrack-database .csv file (configs record it by absolute path: "
+                                              "it must stay where it was)")
+
+
+def _check_suffix(path: Path) -> None:
+    """DataFileError unless path ends in one of TRACK_FILE_SUFFIXES."""
+    if path.suffix.lower() not in TRACK_FILE_SUFFIXES:
+        raise DataFileError(str(path), "<file>", f"not a track file: expected a .yaml, .yml or racetrack-database "
+                                                 f".csv file, got {repr(path.suffix) if path.suffix else 'no suffix'}")
+
+
+def track_argument(track: "str | os.PathLike | Track") -> "str | Track":
+    """What a config records for a track: a shipped name as it is, a file path made absolute (a
+    DataFileError when the file is not there), a `Track` by its `origin` (the Track itself when it
+    was built in memory)."""
+    if isinstance(track, Track):
+        return track.origin or track
+    if isinstance(track, os.PathLike):
+        track = os.fspath(track)
+    if not isinstance(track, str):
+        raise TypeError(f"a track is a name, a file path or a Track, got {type(track).__name__}")
+    path = track_file(track)
+    if path is None:
+        return track
+    if not path.is_file():
+        raise _missing_file(path, track)
+    _check_suffix(path)
+    return str(path)
+
+
+def load_track(name: "str | os.PathLike | Track", ds: float = DEFAULT_DS) -> Track:
+    """Load a shipped track by name, or any track file by path (.yaml or racetrack-database .csv).
+
+    A `Track` is returned as it is, so every caller takes a name, a path or a Track alike. Files are
+    cached by absolute path and modification time (an edited file is read again)."""
+    if isinstance(name, Track):
+        return name
+    name = os.fspath(name)
+    path = track_file(name)
+    if path is not None:
+        return _load_track_file(path, name, ds)
     key = (name, ds)
-    if key in _CACHE:
-        return _CACHE[key]
-    path = Path(name)
-    if path.suffix.lower() in (".yaml", ".yml", ".csv") and path.exists():
-        track = Track.from_file(path, ds=ds)
-    else:
+    if key not in _CACHE:
         names = track_names()
         if name not in names:
             raise UnknownNameError("track", name, names)
         ref = resources.files("pixelracer.sim").joinpath(f"{_TRACK_DIR}/{name}.yaml")
         with resources.as_file(ref) as p:
-            track = Track.from_file(p, ds=ds)
-    _CACHE[key] = track
-    return track
+            _CACHE[key] = dataclasses.replace(Track.from_file(p, ds=ds), origin=name if ds == DEFAULT_DS else None)
+    return _CACHE[key]
+
+
+def _load_track_file(path: Path, given: str, ds: float) -> Track:
+    """A track file by absolute path, cached by path, modification time and ds."""
+    try:
+        mtime = path.stat().st_mtime_ns
+    except FileNotFoundError:
+        raise _missing_file(path, given) from None
+    _check_suffix(path)
+    key = (str(path), mtime, ds)
+    if key not in _CACHE:
+        _CACHE[key] = Track.from_file(path, ds=ds)
+    return _CACHE[key]
