@@ -2,7 +2,7 @@
 
 1. From the paper's uniform warm-up the privileged agent's return beats a random policy's clearly
    (in 1,000 gradient steps it learns to stop paying the steering penalties; it does not drive yet,
-   benchmarks/short_run.md).
+   benchmarks/short_run/README.md).
 2. From the demonstration warm-up (the built-in AI with noise 0.3, 10,000 steps) it learns to drive
    in 3,000 gradient steps: rolling from 20 m/s, it covers many times a random policy's distance in
    30 s (seeds 0-2 measured 690, 543 and 687 m against 35 m; the current actor is tested, the

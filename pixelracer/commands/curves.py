@@ -19,7 +19,7 @@ from .options import positive_float
 
 def add_parser(sub) -> None:
     from ..analysis.curves import X_AXES
-    p = sub.add_parser("curves", help="training curves over seeds with a 95 % confidence band", description=__doc__,
+    p = sub.add_parser("curves", help="training curves over seeds with a 95 %% confidence band", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", metavar="RUN_DIR", help="run folders of `pixelracer train` (or history files)")
     p.add_argument("--out", required=True, metavar="FILE.png", help="the figure (any format matplotlib writes)")

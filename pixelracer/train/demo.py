@@ -1,7 +1,7 @@
 """Demonstration warm-up: the built-in AI drives every car, with exploration noise.
 
 Uniform random warm-up actions leave the cars standing within seconds, and a critic trained on
-that data prefers braking at full lock (no penalty) over driving (benchmarks/short_run.md). With
+that data prefers braking at full lock (no penalty) over driving (benchmarks/short_run/README.md). With
 `--warmup-driver builtin` the warm-up steps come from the built-in AI (`pixelracer.reference`)
 with Gaussian noise on its actions, so the replay starts with driving. This departs from the
 paper, which learns from uniform exploration; the default stays `random`.

@@ -1,7 +1,7 @@
 """Where a trained agent gains or loses time against the built-in AI: speed and time delta along the lap.
 
-    python benchmarks/plot_lap_comparison.py runs/monza_privileged/last.pt runs/monza_vision/last.pt \
-        -o benchmarks/monza_lap_comparison.png [--json benchmarks/monza_lap_comparison.json]
+    python benchmarks/plot_scripts/plot_lap_comparison.py runs/monza_privileged/last.pt runs/monza_vision/last.pt \
+        -o benchmarks/monza_issue6/monza_lap_comparison.png [--json benchmarks/monza_issue6/monza_lap_comparison.json]
 
 Each checkpoint drives the flying-lap protocol (2 laps; its fastest valid lap is used, else its
 fastest lap); the built-in AI drives the scenario's protocol (best of 2). Top: speed against the

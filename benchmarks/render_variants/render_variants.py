@@ -1,6 +1,6 @@
 """Paired timing of renderer kernel variants against the shipped one (for work on render speed).
 
-    python benchmarks/render_variants.py [--probe latency] [--probe throughput] [--file NAME=PATH ...]
+    python benchmarks/render_variants/render_variants.py [--probe latency] [--probe throughput] [--file NAME=PATH ...]
 
 Each variant is a copy of `pixelracer/render/raster.py`: either an edited file (`--file`) or the
 shipped file with a probe inserted (`--probe`). All variants render the same 8 sets of 16 cars
@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "pixelracer" / "render" / "raster.py"
 STEP_END = ("                t_p = t\n                s_p, n_p, h_p, ok_p = s, n, h, ok\n"
             "                row_p = row\n                t += dtn\n")

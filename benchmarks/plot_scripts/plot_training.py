@@ -1,8 +1,8 @@
 """Plot evaluation curves over wall-clock time from run folders (their history.json) or history files.
 
-    python benchmarks/plot_training.py runs/monza_privileged runs/monza_vision -o benchmarks/monza_training.png
-        [--builtin-ai S] [--reference S]
-    python benchmarks/plot_training.py benchmarks/monza_r2_vision_history.json ...   # committed histories
+    python benchmarks/plot_scripts/plot_training.py runs/monza_privileged runs/monza_vision \
+        -o benchmarks/monza_issue6/monza_training.png [--builtin-ai S] [--reference S]
+    python benchmarks/plot_scripts/plot_training.py benchmarks/monza_issue6/monza_r2_vision_history.json ...   # committed histories
 
 Top: the best valid flying lap of each epoch's evaluation (s); bottom: the evaluation's progress (m).
 """
@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run folders, or history files (*_history.json, history.json)")
-    p.add_argument("-o", "--out", default="benchmarks/training.png")
+    p.add_argument("-o", "--out", required=True, help="the figure")
     p.add_argument("--builtin-ai", type=float, default=None, help="built-in AI best lap (s), drawn as a line")
     p.add_argument("--reference", type=float, default=None, help="reference lap (s), drawn as a line")
     p.add_argument("--x", choices=("wall", "grad"), default="wall",
