@@ -11,9 +11,8 @@ check_doc_links = importlib.util.module_from_spec(_spec)
 sys.modules.setdefault("check_doc_links", check_doc_links)
 _spec.loader.exec_module(check_doc_links)
 
-# Named by docs/training.md, written by issue 14's work in progress (benchmarks/teacher_student/);
-# drop it from this set once it lands.
-PENDING = {"benchmarks/teacher_student/README.md"}
+# links to files not written yet (none today)
+PENDING: set[str] = set()
 
 
 def _write(path: pathlib.Path, text: str) -> None:

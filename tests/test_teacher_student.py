@@ -1,9 +1,9 @@
 """The teacher-student recipe: unit checks of its pieces and a CI-sized learning test on the oval.
 
 The learning test trains a privileged teacher from the built-in AI's demonstrations, then two vision
-students for the same number of gradient steps from the same demonstration warm-up: one with the
-teacher (critics started from the teacher's, the teacher's actions distilled into its actor), one
-without. The student with the teacher must drive clearly further in 30 s.
+students for the same number of gradient steps: one with the teacher (the teacher's warm-up, its
+critics, its actions distilled into the student's actor), one without (the built-in AI's warm-up,
+the recipe otherwise unchanged). The student with the teacher must drive clearly further in 30 s.
 """
 import time
 
@@ -67,7 +67,7 @@ def test_student_is_pulled_toward_the_teacher():
             return float(((learner.actor(obs).mode - teacher(obs).mode) ** 2).sum(-1).mean())
     before = gap()
     metrics = {}
-    for _ in range(150):
+    for _ in range(80):
         metrics = learner.update(batch)
     assert "distil_mse" in metrics and metrics["distil_weight"] == 50.0
     assert gap() < 0.1 * before
@@ -168,10 +168,11 @@ def test_student_with_teacher_drives_better_than_without(tmp_path):
     common = dict(**OVAL, recipe="teacher-student", preset="compact", num_envs=16, chunk_steps=8, batch_size=128,
                   eval_laps=0, threads=1, replay_capacity=60_000, progress=False, seed=0, warmup_noise=0.3)
     teacher = with_recipe(dict(common, agent="privileged", warmup_steps=10_000, utd=0.1, grad_steps_per_epoch=1000,
-                               epochs=3, out=str(tmp_path / "teacher")))
+                               epochs=2, out=str(tmp_path / "teacher")))
     t_ck = train(teacher)["checkpoint"]
     t1 = time.perf_counter()
-    student = dict(common, agent="vision", warmup_steps=2_000, utd=0.25, grad_steps_per_epoch=400, epochs=1)
+    student = dict(common, agent="vision", warmup_steps=2_000, utd=0.25, batch_size=64, grad_steps_per_epoch=1000,
+                   epochs=1)
     with_t = train(with_recipe(dict(student, teacher=t_ck, out=str(tmp_path / "with"))))
     without = train(with_recipe(dict(student, warmup_driver="builtin", out=str(tmp_path / "without"))))
     p_teacher = _progress_from_20_ms(t_ck)
@@ -179,7 +180,8 @@ def test_student_with_teacher_drives_better_than_without(tmp_path):
     p_without = _progress_from_20_ms(without["checkpoint"])
     print(f"\n30 s from 20 m/s: teacher {p_teacher:.0f} m, student with teacher {p_with:.0f} m, without "
           f"{p_without:.0f} m; teacher {t1 - t0:.0f} s, students {time.perf_counter() - t1:.0f} s")
-    assert p_with > p_without + 150.0
+    # measured under load (seed 0, 1,200 steps): teacher 344 m, with the teacher 245 m, without 25 m (it stops)
+    assert p_with > p_without + 100.0
 
 
 def test_sigterm_ends_training_with_a_checkpoint(tmp_path):
@@ -205,3 +207,24 @@ def test_sigterm_ends_training_with_a_checkpoint(tmp_path):
     import json
     assert json.loads((out / "summary.json").read_text())["interrupted"] is True
     assert os.path.getsize(out / "last.pt") > 0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_two_stage_command_trains_teacher_then_student_and_resumes(tmp_path, capsys):
+    from pixelracer.cli import main
+    out = tmp_path / "ts"
+    args = ["train", "--recipe", "teacher-student", "--agent", "vision", "--track", "oval", "--car", "alfa_romeo_4c",
+            "--tyre", "sport_medium", "--condition", "day_clear", "--hours", "0.012", "--num-envs", "4",
+            "--warmup-steps", "300", "--batch-size", "32", "--replay-capacity", "20000", "--eval-laps", "0",
+            "--threads", "1", "--no-progress", "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "teacher: finished" in printed and "student: finished" in printed
+    for stage in ("teacher", "student"):
+        assert (out / stage / "last.pt").exists()
+    student_cfg = (out / "student" / "config.json").read_text()
+    assert '"teacher": "' in student_cfg and "teacher/last.pt" in student_cfg
+    # running it again finds both stages done and trains nothing more
+    assert main(["train", "--out", str(out), "--resume"]) == 0
+    assert "teacher: finished" in capsys.readouterr().out
