@@ -35,3 +35,16 @@ def test_export_rejects_a_bad_output_name(tiny_checkpoint, tmp_path, capsys):
     assert main(["export", "--checkpoint", tiny_checkpoint, "--out", str(tmp_path / "p.zip")]) == 2
     assert "ends in .pt" in capsys.readouterr().err
     assert main(["export", "--checkpoint", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "p.pt")]) == 2
+
+
+def test_video_of_an_exported_policy(tiny_checkpoint, tmp_path, capsys):
+    from PIL import Image
+    policy = tmp_path / "policy.pt"
+    assert main(["export", "--checkpoint", tiny_checkpoint, "--out", str(policy)]) == 0
+    gif = tmp_path / "lap.gif"
+    assert main(["video", "--checkpoint", str(policy), "--seconds", "1", "--size", "48", "--out", str(gif)]) == 0
+    assert "10 frames" in capsys.readouterr().out
+    with Image.open(gif) as im:
+        assert im.n_frames == 10 and im.size == (96, 48)       # ego view beside the track map
+    assert main(["video", "--checkpoint", str(policy), "--track", "monza", "--out", str(tmp_path / "x.gif")]) == 2
+    assert "trained on" in capsys.readouterr().err

@@ -1,5 +1,10 @@
 """`pixelracer video --scenario monza --driver builtin --out lap.mp4 [--size 256] [--seconds N]`:
-a lap as video, the ego view beside a track map with the car marker."""
+a lap as video, the ego view beside a track map with the car marker.
+
+`--checkpoint FILE` (a training checkpoint or a `pixelracer export` policy, e.g. policies/*.pt)
+lets the trained policy drive instead, deterministically, on the track, car and tyre it was
+trained on; the ego view is rendered at `--size` for the video while the policy sees its own
+64x64 observation."""
 from __future__ import annotations
 
 import argparse
@@ -19,6 +24,9 @@ def add_parameters(p: argparse.ArgumentParser) -> None:
     p.add_argument("--car", help="override the scenario's car")
     p.add_argument("--tyre", help="override the scenario's tyre compound")
     p.add_argument("--driver", default="builtin", choices=DRIVERS, help="who drives")
+    p.add_argument("--checkpoint", help="a trained policy drives instead (its own track, car and tyre)")
+    p.add_argument("--weights", default="average", choices=("average", "current"),
+                   help="with --checkpoint: the averaged actor (what evaluations drive) or the current one")
     p.add_argument("--out", default="lap.mp4", help="output file: .mp4 (needs imageio[ffmpeg]) or .gif")
     p.add_argument("--size", type=int, default=256, help="ego view size in pixels")
     p.add_argument("--seconds", type=positive_float, default=None, help="length of the video (default: one flying lap)")
@@ -108,7 +116,7 @@ class _Appender:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..env.flying_lap import FlyingLapProtocol, run_flying_laps
+    from ..env.flying_lap import run_flying_laps
     from ..reference import builtin_driver, builtin_env, driver_config_for, scenario_reference
     from ..render import Renderer
     from ..scenarios import get_scenario
@@ -116,16 +124,15 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--size must lie in [32, 1024], got {args.size}")
     out = Path(args.out)
     check_out(out)                     # nothing is written before every option is checked
-    ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
-    condition = get_scenario(args.scenario).condition
-    overridden = any((args.track, args.car, args.tyre))
-    protocol = ref.protocol(laps=1)
-    if args.seconds is not None:
-        if args.seconds <= 0:
-            raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-        protocol = FlyingLapProtocol(laps=10_000, start=protocol.start, max_lap_s=args.seconds)
-    env = builtin_env(ref, protocol, condition=condition)
-    driver = builtin_driver(ref, driver_config_for(None if overridden else args.scenario), env.proprio_names)
+    if args.checkpoint:
+        env, driver, ref, condition, protocol = _policy_setup(args)
+    else:
+        ref = scenario_reference(args.scenario, track=args.track, car=args.car, tyre=args.tyre)
+        condition = get_scenario(args.scenario).condition
+        overridden = any((args.track, args.car, args.tyre))
+        protocol = _protocol(ref.protocol(laps=1), args.seconds)
+        env = builtin_env(ref, protocol, condition=condition)
+        driver = builtin_driver(ref, driver_config_for(None if overridden else args.scenario), env.proprio_names)
     renderer = Renderer(ref.track, condition=condition, size=args.size, mirror="on")
     panel = _MapPanel(ref.track, ref.line.xy, args.size)
     world = env.core.world
@@ -158,10 +165,40 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _protocol(protocol, seconds: float | None):
+    """The one-lap protocol, or (with --seconds) as many laps as fit in that time from the same start."""
+    from ..env.flying_lap import FlyingLapProtocol
+    if seconds is None:
+        return protocol
+    if seconds <= 0:
+        raise ValueError(f"--seconds must be > 0, got {seconds}")
+    return FlyingLapProtocol(laps=10_000, start=protocol.start, max_lap_s=seconds)
+
+
+def _policy_setup(args: argparse.Namespace):
+    """(env, driver, reference, condition, protocol) for a checkpoint's policy on its own task."""
+    from ..env import RacingEnv
+    from ..env.flying_lap import as_driver, flying_lap_config
+    from ..reference.reference import compute_reference
+    from ..train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
+    from ..train.evaluate import track_length
+    if any((args.track, args.car, args.tyre)):
+        raise ValueError("--checkpoint drives the policy on the track, car and tyre it was trained on; "
+                         "drop --track/--car/--tyre")
+    policy, ck = policy_from_checkpoint(args.checkpoint, weights=args.weights)
+    env_cfg = env_config_from_checkpoint(ck)
+    names = env_cfg.resolved()
+    ref = compute_reference(names["track"], names["car"], names["tyre"])
+    protocol = _protocol(ref.protocol(laps=1), args.seconds)
+    env = RacingEnv(flying_lap_config(env_cfg, protocol, track_length(env_cfg)))
+    return env, as_driver(policy.driver(deterministic=True)), ref, names["condition"], protocol
+
+
 def _run_for(env, driver, protocol, on_step, frames: int):
     """Drive for a fixed number of control steps (the --seconds case)."""
     obs, info = env.reset(options=protocol.reset_options(env.core.track.length))
-    driver.reset(obs, info)
+    if hasattr(driver, "reset"):
+        driver.reset(obs, info)
     on_step(obs, info)
     for _ in range(frames - 1):
         obs, _, term, trunc, info = env.step(driver(obs, info))
