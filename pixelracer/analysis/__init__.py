@@ -8,5 +8,7 @@ layer below it, and none of them imports it. `pixelracer.analysis.lapstore` keep
 - `evaluate`: batched flying laps, K cars of one driver at once in a vector env (`pixelracer eval`);
 - `checkpoint_eval`: checkpoints' laps pooled, compared with the reference and built-in AI, stored, plotted;
 - `lapstats`: min, mean, median, std, IQR, share faster than a reference, one-sided Wilcoxon test, the plot;
-- `curves`: training curves over seeds with a 95 % confidence band (`pixelracer curves`).
+- `curves`: training curves over seeds with a 95 % confidence band (`pixelracer curves`);
+- `gradcam`: Guided Grad-CAM (Captum) of a vision policy at track positions, image strips (`pixelracer gradcam`);
+- `perturb`: the perturbation study, observation wrappers and other conditions and cars (`pixelracer perturb`).
 """
