@@ -228,3 +228,19 @@ def test_two_stage_command_trains_teacher_then_student_and_resumes(tmp_path, cap
     # running it again finds both stages done and trains nothing more
     assert main(["train", "--out", str(out), "--resume"]) == 0
     assert "teacher: finished" in capsys.readouterr().out
+
+
+def test_env_options_reach_the_training_env(tmp_path):
+    """--env-options (the ablations' conditions): a grayscale 32x32 vision agent trains and its
+    checkpoint remembers the env it was trained in."""
+    import json
+    cfg = TrainConfig(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                      agent="vision", epochs=1, grad_steps_per_epoch=5, warmup_steps=100, num_envs=2, batch_size=16,
+                      eval_laps=0, threads=1, replay_capacity=5000, progress=False, out=str(tmp_path / "run"),
+                      env_options=json.dumps({"grayscale": True, "image_size": 32}))
+    summary = train(cfg)
+    pol, ck = policy_from_checkpoint(summary["checkpoint"])
+    assert tuple(ck["obs_shapes"]["image"]) == (32, 32, 1)
+    assert env_config_from_checkpoint(ck).grayscale is True
+    with pytest.raises(ValueError, match="unknown EnvConfig field"):
+        TrainConfig(env_options='{"colour": false}')

@@ -11,4 +11,6 @@ layer below it, and none of them imports it. `pixelracer.analysis.lapstore` keep
 - `curves`: training curves over seeds with a 95 % confidence band (`pixelracer curves`);
 - `gradcam`: Guided Grad-CAM (Captum) of a vision policy at track positions, image strips (`pixelracer gradcam`);
 - `perturb`: the perturbation study, observation wrappers and other conditions and cars (`pixelracer perturb`).
+- `ablate`: ablation studies, the paper's conditions as variants x seeds, resumable, on Ray, the figure (`pixelracer ablate`);
+- `compare`: two or more drivers' laps: lines, zoomed sections, time gap, speed traces, time won and lost (`pixelracer compare`).
 """

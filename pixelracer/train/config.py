@@ -47,6 +47,9 @@ class TrainConfig:
     w_off_course: float = _f(10.0, "reward weight of the off-course penalty, per second with three tyres off x "
                                    "speed (the paper's 10)")
     w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
+    env_options: str | None = _f(None, "JSON object of further EnvConfig fields for the training env, e.g. "
+                                       "'{\"grayscale\": true, \"image_size\": 32}' (the ablation studies' "
+                                       "conditions; docs/env.md lists the fields)")
     # agent
     agent: str = _f("vision", "agent variant: vision | symmetric | privileged", choices=VARIANTS)
     preset: str = _f("compact", "network preset: paper | compact", choices=PRESETS)
@@ -153,6 +156,7 @@ class TrainConfig:
             raise ValueError("--demo-bc-weight clones the demonstrations in each batch: it needs --demo-share > 0")
         if self.demo_share > 0 and self.warmup_driver == "random":
             raise ValueError("--demo-share keeps demonstrations: it needs --warmup-driver builtin or teacher")
+        self.env_option_dict()        # a malformed --env-options is an error before anything runs
         if self.teacher and self.workers > 0:
             raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
         if self.teacher and self.agent == "privileged":
@@ -206,7 +210,32 @@ class TrainConfig:
         from ..env.reward import RewardConfig
         reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall)
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
-                         condition=self.condition, image=self.uses_image, reward=reward)
+                         condition=self.condition, image=self.uses_image, reward=reward, **self.env_option_dict())
+
+    def env_option_dict(self) -> dict:
+        """--env-options parsed and checked: a JSON object whose keys are EnvConfig fields that the
+        other options do not set already."""
+        if not self.env_options:
+            return {}
+        import json
+
+        from ..env import EnvConfig
+        try:
+            opts = json.loads(self.env_options)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"--env-options is not valid JSON ({exc}): {self.env_options!r}") from None
+        if not isinstance(opts, dict):
+            raise ValueError(f"--env-options must be a JSON object of EnvConfig fields, got {self.env_options!r}")
+        known = {f.name for f in fields(EnvConfig)}
+        set_here = {"scenario", "track", "car", "tyre", "condition", "image", "reward"}
+        unknown = sorted(set(opts) - known)
+        if unknown:
+            raise ValueError(f"--env-options: unknown EnvConfig field(s) {unknown}; allowed: "
+                             f"{', '.join(sorted(known - set_here))}")
+        clash = sorted(set(opts) & set_here)
+        if clash:
+            raise ValueError(f"--env-options: {clash} are set by their own options (--track, --image, --w-...)")
+        return opts
 
     def torch_threads(self) -> int:
         if self.threads > 0:
