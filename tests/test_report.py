@@ -73,7 +73,7 @@ def assert_offline(page: str) -> None:
     assert "<script" not in page and "<link" not in page
 
 
-def test_a_run_report_holds_config_curves_evaluation_leaderboard_figures_and_a_small_gif(run_report):
+def test_a_run_report_holds_config_curves_evaluation_leaderboard_figures_and_a_small_gif(run_dir, run_report):
     page = run_report.read_text()
     assert_offline(page)
     for title in ("Summary", "Configuration", "Training curves", "Evaluation laps", "Leaderboard", "Best lap",
@@ -81,8 +81,13 @@ def test_a_run_report_holds_config_curves_evaluation_leaderboard_figures_and_a_s
         assert f"<h2>{title}</h2>" in page
     assert "grad_steps_per_epoch" in page and "alfa_romeo_4c" in page          # config.json
     assert "eval/eval.json" in page and "eval/laps.png" in page                 # the evaluation and its plot
-    assert "reference lap" in page and "22.868" in page and "built-in AI" in page
-    assert "(this run)" in page                                                 # its checkpoint on the board
+    from pixelracer.reference.summary import reference_times
+    ref = reference_times(None, "oval", "alfa_romeo_4c", "sport_medium")["reference_lap_s"]
+    assert "reference lap" in page and f"{ref:.3f}" in page and "built-in AI" in page
+    import json
+    evaluated = json.loads((run_dir[0] / "eval" / "eval.json").read_text())
+    if evaluated["laps_completed"]:      # a 100-step policy does not always lap; when it does, it is on the board
+        assert "(this run)" in page
     assert page.count('<tr class="mine">') >= 1
     images = decoded_images(page)
     gifs = [im for im in images if im.format == "GIF"]

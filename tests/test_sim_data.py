@@ -27,8 +27,7 @@ def test_tyre_compounds_peak_friction_ranges():
     assert {"racing_soft", "sport_soft", "sport_medium"} <= set(tyre_names())
     assert 1.5 <= load_tyre("racing_soft").mu <= 1.7
     assert 1.2 <= load_tyre("sport_soft").mu <= 1.3
-    # sport medium is calibrated to GT7's Spa lap time, not to the 4C's road tyres (docs/cars.md)
-    assert 1.3 <= load_tyre("sport_medium").mu <= 1.45
+    assert 1.15 <= load_tyre("sport_medium").mu <= 1.2
 
 
 def test_magic_formula_peaks_at_the_declared_slip():

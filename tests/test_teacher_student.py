@@ -171,7 +171,7 @@ def test_student_with_teacher_drives_better_than_without(tmp_path):
                                epochs=2, out=str(tmp_path / "teacher")))
     t_ck = train(teacher)["checkpoint"]
     t1 = time.perf_counter()
-    student = dict(common, agent="vision", warmup_steps=2_000, utd=0.25, batch_size=64, grad_steps_per_epoch=1000,
+    student = dict(common, agent="vision", warmup_steps=2_000, utd=0.25, batch_size=64, grad_steps_per_epoch=1200,
                    epochs=1)
     with_t = train(with_recipe(dict(student, teacher=t_ck, out=str(tmp_path / "with"))))
     without = train(with_recipe(dict(student, warmup_driver="builtin", out=str(tmp_path / "without"))))
