@@ -31,7 +31,6 @@ import hashlib
 import json
 import math
 import os
-import platform
 import sqlite3
 import struct
 import subprocess
@@ -44,6 +43,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
+
+from ..machine import cpu_model
 
 DRIVER_KINDS = ("policy", "builtin", "reference", "human")
 """Who can drive a lap: a trained policy, the built-in AI, the reference lap, a person."""
@@ -83,19 +84,6 @@ def git_commit() -> str | None:
         return None
     commit = out.stdout.strip()
     return commit if out.returncode == 0 and len(commit) >= 7 else None
-
-
-@functools.lru_cache(maxsize=1)
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what `platform` knows (often the architecture)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
 
 
 def file_sha256(path: str | os.PathLike) -> str:

@@ -8,6 +8,7 @@ import json
 import platform
 
 from ..bench import BENCHMARKS
+from ..machine import cpu_model
 
 
 def add_parser(sub) -> None:
@@ -19,21 +20,6 @@ def add_parser(sub) -> None:
         bp.add_argument("--json", action="store_true", help="print one JSON object")
         mod.add_arguments(bp)
         bp.set_defaults(func=_runner(mod))
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what `platform` knows (often only the architecture).
-
-    Benchmark figures of this project's machines differ 3-4x between CPU models, so every result names it.
-    """
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def machine_info() -> dict:
