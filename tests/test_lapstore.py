@@ -482,3 +482,21 @@ def test_cli_laps_uses_the_default_store(monkeypatch, tmp_path, capsys):
     assert (tmp_path / "pixelracer" / "laps.sqlite").exists()
     assert main(["laps"]) == 0
     assert "built-in AI" in capsys.readouterr().out
+
+
+def test_reference_command_records_the_reference_and_the_ai(tmp_path, capsys):
+    """`pixelracer reference` puts the reference lap and the built-in AI's laps on the leaderboard."""
+    import json
+
+    from pixelracer.cli import main
+    db = tmp_path / "laps.sqlite"
+    assert main(["reference", "--scenario", "monza", "--track", "oval", "--car", "alfa_romeo_4c", "--tyre",
+                 "sport_medium", "--laps", "1", "--db", str(db), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    with LapStore(db) as store:
+        kinds = sorted(lap.driver_kind for lap in store.query())
+        assert kinds == ["builtin", "reference"] and len(data["store"]["lap_ids"]) == 2
+    assert main(["reference", "--track", "oval", "--car", "alfa_romeo_4c", "--tyre", "sport_medium", "--laps", "1",
+                 "--db", str(db), "--no-store", "--no-ai"]) == 0
+    with LapStore(db) as store:
+        assert store.count() == 2

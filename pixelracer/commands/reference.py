@@ -23,6 +23,9 @@ def add_parser(sub) -> None:
     p.add_argument("--min-time", action="store_true",
                    help="refine the minimum-curvature line toward minimum lap time first (a pattern search; "
                         "about a minute for Spa, progress on stderr)")
+    p.add_argument("--db", default=None, help="lap store to record the reference lap and the AI's laps in "
+                                               "(default: the user's store, docs/laps.md)")
+    p.add_argument("--no-store", action="store_true", help="do not record the laps in the lap store")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="PNG", help="draw the racing line coloured by speed and the speed trace")
     p.set_defaults(func=run)
@@ -35,6 +38,21 @@ def collect(args: argparse.Namespace) -> tuple[dict, object]:
                              speed_factor=args.speed_factor, builtin_ai=not args.no_ai,
                              min_time=getattr(args, "min_time", False), progress=True,
                              practice_runs=getattr(args, "practice_runs", None))
+
+
+def store_laps(data: dict, db: str | None) -> dict:
+    """Record the reference lap and the built-in AI's laps in the lap store, so that leaderboards
+    (`pixelracer laps`, reports) show them next to policies and people. Returns {db, lap_ids}."""
+    from ..analysis.lapstore import LapStore
+    from ..analysis.recording import DriverInfo, record_flying_laps
+    task = {k: data.get(k) for k in ("scenario", "track", "car", "tyre")}
+    ids = record_flying_laps(db, {"lap_times": [data["reference_lap_s"]], "valid": [True]}, DriverInfo.reference(), task)
+    if data.get("builtin_ai_laps_s"):
+        ids += record_flying_laps(db, {"lap_times": data["builtin_ai_laps_s"], "valid": data["builtin_ai_valid_laps"]},
+                                  DriverInfo.builtin(), task)
+    with LapStore(db) as store:
+        path = str(store.path)
+    return {"db": path, "lap_ids": ids}
 
 
 def check_plot_path(path: str) -> None:
@@ -54,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_plot_path(args.plot)
     data, ref = collect(args)
+    if not args.no_store:
+        data["store"] = store_laps(data, args.db)
     if args.plot:
         from ..reference.plot import plot_reference
         plot_reference(ref, args.plot)
