@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 from .config import EnvConfig
+from .core import LineStarts
 from .racing_env import RacingEnv, RacingVectorEnv, observation_space
 from .reward import RewardConfig
 
@@ -44,4 +45,4 @@ def make_vec(scenario: str | None = "monza", num_envs: int = 16, api: str = "gym
     return venv
 
 
-__all__ = ["EnvConfig", "RacingEnv", "RacingVectorEnv", "RewardConfig", "make_vec", "observation_space", "register_envs"]
+__all__ = ["EnvConfig", "LineStarts", "RacingEnv", "RacingVectorEnv", "RewardConfig", "make_vec", "observation_space", "register_envs"]

@@ -47,6 +47,11 @@ class EnvConfig:
     reset_width_margin: float = 0.05   # lateral starts reach 5 % of the track width beyond each limit
     reset_heading_lookahead_m: float = 30.0
     early_termination: bool = False    # end an episode when stuck or driving the wrong way
+    # starts on a racing line at its speed (issue 14: states at full speed before the braking points,
+    # which a policy that has learned to lift never reaches); the line comes from `set_line_starts`
+    line_start_share: float = 0.0      # share of random resets placed on the line (0: the paper's starts only)
+    line_start_speed_min: float = 0.85 # speed at a line start: the line's speed times U(this, 1)
+    line_start_seconds: float = 20.0   # episode length after a line start (s)
     stuck_seconds: float = 5.0
     # timing
     timing: str = "sync"               # sync | realtime
@@ -74,6 +79,12 @@ class EnvConfig:
             v = getattr(self, name)
             if not 0.0 <= v <= 100.0:
                 raise ValueError(f"{name} must lie in [0, 100], got {v}")
+        if not 0.0 <= self.line_start_share <= 1.0:
+            raise ValueError(f"line_start_share must lie in [0, 1], got {self.line_start_share}")
+        if not 0.0 < self.line_start_speed_min <= 1.0:
+            raise ValueError(f"line_start_speed_min must lie in (0, 1], got {self.line_start_speed_min}")
+        if self.line_start_seconds < 0.1:
+            raise ValueError(f"line_start_seconds must be >= 0.1, got {self.line_start_seconds}")
         if self.episode_seconds < 0.1:
             raise ValueError(f"episode_seconds must be >= 0.1, got {self.episode_seconds}")
         lo, hi = self.latency_frames

@@ -8,6 +8,7 @@ with `seed + i`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -62,6 +63,36 @@ def as_actions(actions, shape: tuple[int, ...]) -> np.ndarray:
     return np.clip(a, -1.0, 1.0)
 
 
+@dataclass(frozen=True)
+class LineStarts:
+    """A line to start cars on (`EnvConfig.line_start_share`): at centre-line stations `s` (m,
+    increasing, within one lap), the line's lateral offset (m, + left), its speed (m/s) and its
+    heading relative to the centre line (rad). The trainer gives the reference lap's
+    (`pixelracer.train.starts.reference_line_starts`); any line with a speed profile will do."""
+
+    s: np.ndarray
+    offset: np.ndarray
+    speed: np.ndarray
+    heading_offset: np.ndarray
+
+    def __post_init__(self):
+        arrays = [np.asarray(getattr(self, k), dtype=np.float64) for k in ("s", "offset", "speed", "heading_offset")]
+        if len({a.shape for a in arrays}) != 1 or arrays[0].ndim != 1 or len(arrays[0]) < 2:
+            raise ValueError("LineStarts: s, offset, speed and heading_offset must be 1-D arrays of one length >= 2")
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ValueError("LineStarts: every value must be finite")
+        if np.any(np.diff(arrays[0]) <= 0):
+            raise ValueError("LineStarts: stations s must increase")
+        if np.any(arrays[2] < 0):
+            raise ValueError("LineStarts: speeds must be >= 0")
+        for k, a in zip(("s", "offset", "speed", "heading_offset"), arrays):
+            object.__setattr__(self, k, a)
+
+    def at(self, s: float) -> tuple[float, float, float]:
+        """(offset, speed, heading_offset) at station s (linear interpolation; s within the stations' span)."""
+        return tuple(float(np.interp(s, self.s, a)) for a in (self.offset, self.speed, self.heading_offset))
+
+
 class RaceCore:
     def __init__(self, cfg: EnvConfig, num_cars: int):
         self.cfg = cfg
@@ -77,6 +108,8 @@ class RaceCore:
                                      mirror=cfg.mirror)
         self.rngs = [np.random.default_rng() for _ in range(self.n)]
         self.steps = np.zeros(self.n, dtype=np.int64)
+        self.max_steps = np.full(self.n, cfg.max_steps, dtype=np.int64)   # per car: line starts run shorter
+        self.line_starts: LineStarts | None = None
         self.steer_hist = np.zeros((self.n, 3))
         self.prev = {"progress": np.zeros(self.n), "off": np.zeros(self.n), "wall": np.zeros(self.n),
                      "z": np.zeros(self.n)}
@@ -89,8 +122,30 @@ class RaceCore:
     def seed(self, i: int, seed: int | None) -> None:
         self.rngs[i] = np.random.default_rng(seed)
 
+    def set_line_starts(self, starts: LineStarts | None) -> None:
+        """The line that `EnvConfig.line_start_share` of the random resets start on (None: none)."""
+        if starts is not None and not isinstance(starts, LineStarts):
+            raise TypeError(f"set_line_starts takes a LineStarts or None, got {type(starts).__name__}")
+        self.line_starts = starts
+
+    def _line_start(self, rng: np.random.Generator) -> tuple[float, float, float, float]:
+        """(s, offset, speed, heading_offset) of a random start on the line, at U(speed_min, 1) of its speed."""
+        cfg, ls = self.cfg, self.line_starts
+        if ls is None:
+            raise ValueError(f"line_start_share is {cfg.line_start_share} but no line was given to start on: call "
+                             "set_line_starts(LineStarts(...)) on the env first (the trainer passes the reference "
+                             "lap's, pixelracer.train.starts.reference_line_starts)")
+        s = rng.uniform(ls.s[0], ls.s[-1])
+        offset, speed, dpsi = ls.at(s)
+        speed *= rng.uniform(cfg.line_start_speed_min, 1.0)
+        wl, wr = (float(a[0]) for a in self.track.width(np.array([s])))
+        offset = float(np.clip(offset + rng.uniform(-0.5, 0.5), -wr + 1.0, wl - 1.0))
+        return s, offset, speed, dpsi
+
     def reset_car(self, i: int, options: dict | None = None) -> None:
-        """Place car i: the paper's random start, or a deterministic one from options.
+        """Place car i: the paper's random start (or, with `line_start_share`, at times a start on the
+        line of `set_line_starts` at its speed, for a `line_start_seconds` episode), or a deterministic
+        one from options.
 
         options: {"s": m, "offset": m (+ left), "speed": m/s, "heading_offset": rad}; missing keys
         take s=0, offset=0, speed=0, heading_offset=0 when any key is given.
@@ -106,7 +161,12 @@ class RaceCore:
             if bad:
                 raise ValueError(f"reset options: {bad} must be finite numbers")
             s, n, v, dpsi = vals["s"], vals["offset"], vals["speed"], vals["heading_offset"]
+            self.max_steps[i] = cfg.max_steps
+        elif cfg.line_start_share > 0 and rng.random() < cfg.line_start_share:
+            s, n, v, dpsi = self._line_start(rng)
+            self.max_steps[i] = min(cfg.max_steps, int(round(cfg.line_start_seconds * 10)))
         else:
+            self.max_steps[i] = cfg.max_steps
             s = rng.uniform(0.0, track.length)
             wl, wr = (float(a[0]) for a in track.width(np.array([s])))
             margin = cfg.reset_width_margin * (wl + wr)
@@ -160,7 +220,7 @@ class RaceCore:
         self.prev["progress"], self.prev["off"], self.prev["wall"] = progress, off, wall
         self.prev["z"] = st[:, S.ST_Z].copy()
         reward = total_reward(comps, self.cfg.reward)
-        truncated = self.steps >= self.cfg.max_steps
+        truncated = self.steps >= self.max_steps
         terminated = np.zeros(self.n, dtype=bool)
         if self.cfg.early_termination:
             terminated = self._stuck_or_wrong_way(speed, comps["progress"])

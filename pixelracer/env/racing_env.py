@@ -90,6 +90,10 @@ class RacingEnv(gym.Env):
         """Black out these pixels (bool (H, W)) from the next observation on; None removes it."""
         self.core.set_pixel_mask(mask)
 
+    def set_line_starts(self, starts) -> None:
+        """The line (`LineStarts`) that `line_start_share` of the random resets start on; None: none."""
+        self.core.set_line_starts(starts)
+
     @staticmethod
     def _first(batch: dict) -> dict:
         return {k: v[0] for k, v in batch.items()}
@@ -158,7 +162,8 @@ class RacingVectorEnv(VectorEnv):
         ended = np.nonzero(done)[0]
         for i in ended:
             self.core.reset_car(int(i))
-            infos_list[i] = self.core.info(int(i))
+            # the reset info, with the components of the reward this step returns (the final step's)
+            infos_list[i] = {**self.core.info(int(i)), "reward_components": final_infos[i]["reward_components"]}
         fresh = self.core.observe()
         for k in obs:
             obs[k][ended] = fresh[k][ended]
@@ -173,6 +178,10 @@ class RacingVectorEnv(VectorEnv):
 
     def set_pixel_mask(self, mask: np.ndarray | None) -> None:
         self.core.set_pixel_mask(mask)
+
+    def set_line_starts(self, starts) -> None:
+        """The line (`LineStarts`) that `line_start_share` of the random resets start on; None: none."""
+        self.core.set_line_starts(starts)
 
     @staticmethod
     def _batch_infos(infos: list[dict]) -> dict:

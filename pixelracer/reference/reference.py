@@ -61,8 +61,7 @@ class Reference:
         offset = float(self.line.offset_at(s))
         u = float(self.u_at(s))
         speed = float(self.profile.speed_at(u))
-        h = _line_heading_at(self.line, u)
-        dpsi = float(np.angle(np.exp(1j * (h - float(self.track.heading(np.array([s]))[0])))))
+        dpsi = line_heading_offset(self, s, u)
         return FlyingStart(run_up_m=run_up_m, offset=offset, speed=speed, heading_offset=dpsi)
 
     def protocol(self, laps: int = 4, run_up_m: float = DEFAULT_RUN_UP_M, wall_invalidates: bool = True) -> FlyingLapProtocol:
@@ -75,6 +74,12 @@ class Reference:
                 "reference_lap_s": round(self.lap_time, 3), "max_speed_kmh": round(float(self.profile.v.max()) * 3.6, 1),
                 "min_speed_kmh": round(float(self.profile.v.min()) * 3.6, 1),
                 "mean_speed_kmh": round(self.line.length / self.lap_time * 3.6, 1)}
+
+
+def line_heading_offset(ref: Reference, s: float, u: float) -> float:
+    """The racing line's heading at arc length u relative to the centre line's at station s (rad)."""
+    h = _line_heading_at(ref.line, u)
+    return float(np.angle(np.exp(1j * (h - float(ref.track.heading(np.array([s]))[0])))))
 
 
 def _line_heading_at(line: RacingLine, u: float) -> float:

@@ -115,7 +115,9 @@ def train(cfg: TrainConfig) -> dict:
     agent_cfg = cfg.agent_config()
     env_cfg = cfg.env_config()
     from ..env import RacingVectorEnv
+    from .starts import attach_line_starts
     env = RacingVectorEnv(cfg.num_envs, env_cfg)
+    attach_line_starts(env, env_cfg)
     space = env.single_observation_space
     keys = needed_keys(agent_cfg.variant)
     specs = obs_specs_from_space(space, keys)

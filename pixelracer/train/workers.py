@@ -47,8 +47,10 @@ class RolloutWorker:
         from ..agent import Policy, needed_keys
         from ..env import RacingVectorEnv
         from .collector import Collector
+        from .starts import attach_line_starts
         self.index, self.incarnation = int(worker_index), int(incarnation)
         self.env = RacingVectorEnv(int(num_envs), env_config)
+        attach_line_starts(self.env, env_config)
         space = self.env.single_observation_space
         obs_shapes = {k: tuple(space[k].shape) for k in space.spaces}
         keys = needed_keys(agent_config.variant)

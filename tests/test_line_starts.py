@@ -1,0 +1,85 @@
+"""Line starts (EnvConfig.line_start_share): some random resets on the reference lap at its speed."""
+import numpy as np
+import pytest
+
+from pixelracer.env import EnvConfig, LineStarts, RacingEnv, RacingVectorEnv
+from pixelracer.train.starts import attach_line_starts, reference_line_starts
+
+OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+            image=False)
+
+
+def _line(length: float, speed: float = 40.0) -> LineStarts:
+    s = np.linspace(0.0, length - 1.0, 50)
+    return LineStarts(s=s, offset=np.full(50, 1.0), speed=np.full(50, speed), heading_offset=np.zeros(50))
+
+
+def test_line_starts_put_cars_on_the_line_at_its_speed():
+    cfg = EnvConfig(**OVAL, line_start_share=1.0, line_start_speed_min=0.9, line_start_seconds=2.0)
+    env = RacingVectorEnv(16, cfg)
+    env.set_line_starts(_line(env.core.track.length))
+    _, info = env.reset(seed=0)
+    assert np.all((info["speed"] >= 0.9 * 40.0 - 1e-6) & (info["speed"] <= 40.0 + 1e-6))
+    assert np.all(np.abs(info["lateral_offset"] - 1.0) <= 0.5 + 1e-6)
+    assert np.all(env.core.max_steps == 20)
+
+
+def test_line_start_episodes_are_truncated_at_their_own_length():
+    cfg = EnvConfig(**OVAL, line_start_share=0.5, line_start_seconds=1.0, episode_seconds=5.0)
+    env = RacingVectorEnv(8, cfg)
+    env.set_line_starts(_line(env.core.track.length))
+    env.reset(seed=3)
+    short = env.core.max_steps == 10
+    assert short.any() and (~short).any()          # both kinds of start at share 0.5 with this seed
+    for _ in range(10):
+        _, _, term, trunc, infos = env.step(np.tile([0.0, 0.3], (8, 1)))
+    assert np.array_equal(trunc, short) and not term.any()
+    # cars that ended and cars that did not in one step: every info keeps its reward components
+    assert set(infos["reward_components"]) == {"progress", "off_course", "wall", "steer_change", "steer_history"}
+
+
+def test_share_zero_keeps_the_papers_starts_and_their_random_stream():
+    a, b = RacingEnv(EnvConfig(**OVAL)), RacingEnv(EnvConfig(**OVAL, line_start_speed_min=0.5))
+    _, ia = a.reset(seed=7)
+    _, ib = b.reset(seed=7)
+    assert ia["s"] == ib["s"] and ia["speed"] == ib["speed"]
+    assert ia["speed"] <= 104.607 / 3.6
+
+
+def test_line_share_without_a_line_is_a_clear_error():
+    env = RacingEnv(EnvConfig(**OVAL, line_start_share=1.0))
+    with pytest.raises(ValueError, match="set_line_starts"):
+        env.reset(seed=0)
+
+
+@pytest.mark.parametrize("field,value,match", [("line_start_share", 1.5, r"\[0, 1\]"),
+                                               ("line_start_speed_min", 0.0, r"\(0, 1\]"),
+                                               ("line_start_seconds", 0.0, ">= 0.1")])
+def test_bad_line_start_options(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        EnvConfig(**OVAL, **{field: value})
+
+
+def test_bad_line_arrays():
+    with pytest.raises(ValueError, match="increase"):
+        LineStarts(s=np.array([0.0, 0.0]), offset=np.zeros(2), speed=np.ones(2), heading_offset=np.zeros(2))
+    with pytest.raises(ValueError, match="one length"):
+        LineStarts(s=np.array([0.0, 1.0]), offset=np.zeros(3), speed=np.ones(2), heading_offset=np.zeros(2))
+    with pytest.raises(TypeError, match="LineStarts"):
+        RacingEnv(EnvConfig(**OVAL)).set_line_starts({"s": [0, 1]})
+
+
+def test_reference_line_starts_follow_the_reference_lap():
+    from pixelracer.reference.reference import compute_reference
+    cfg = EnvConfig(**OVAL, line_start_share=1.0)
+    starts = reference_line_starts(cfg)
+    ref = compute_reference("oval", "alfa_romeo_4c", "sport_medium")
+    assert starts.speed.max() == pytest.approx(ref.profile.v.max(), rel=0.02)
+    assert starts.speed.min() == pytest.approx(ref.profile.v.min(), rel=0.05)
+    env = RacingVectorEnv(4, cfg)
+    attach_line_starts(env, cfg)
+    _, info = env.reset(seed=0)
+    assert np.all(info["tyres_off"] == 0)          # on the line, inside the limits
+    u = ref.u_at(np.asarray(info["s"]))
+    assert np.all(info["speed"] <= ref.profile.speed_at(u) + 0.5)
+    assert np.all(info["speed"] >= 0.85 * ref.profile.speed_at(u) - 0.5)
