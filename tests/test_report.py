@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pixelracer.analysis.lapstore import LapRecord, LapStore
+from pixelracer.analysis.lapstore import LapRecord, LapStore, file_sha256
 from pixelracer.analysis.recording import DriverInfo
 from pixelracer.cli import main
 from pixelracer.drive.inputs import InputContext, make_input
@@ -37,6 +37,12 @@ def run_dir(tmp_path_factory):
                       eval_laps=1, threads=1, progress=False, out=str(run)))
     ck = run / ("best.pt" if (run / "best.pt").is_file() else "last.pt")
     assert main(["eval", "--checkpoint", str(ck), "--laps", "1", "--out", str(run / "eval"), "--db", str(db)]) == 0
+    # a 100-step policy does not always complete its lap; a stored lap of this checkpoint makes the
+    # leaderboard's marking of the run's own rows part of every run of this test
+    with LapStore(db) as store:
+        store.add_lap(LapRecord(driver_kind="policy", driver_name="a stored lap of this checkpoint", track="oval",
+                                car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear", lap_time_s=60.0,
+                                valid=True, checkpoint_path=str(ck), checkpoint_sha256=file_sha256(ck)))
     ref = task_reference(None, "oval", "alfa_romeo_4c", "sport_medium")
     session = DriveSession(DriveTask.resolve(None, "oval", "alfa_romeo_4c", "sport_medium", "day_clear"),
                            DriverInfo.builtin(), db=db, reference=ref)
@@ -88,7 +94,7 @@ def test_a_run_report_holds_config_curves_evaluation_leaderboard_figures_and_a_s
     evaluated = json.loads((run_dir[0] / "eval" / "eval.json").read_text())
     if evaluated["laps_completed"]:      # a 100-step policy does not always lap; when it does, it is on the board
         assert "(this run)" in page
-    assert page.count('<tr class="mine">') >= 1
+    assert "a stored lap of this checkpoint" in page and page.count('<tr class="mine">') >= 1
     images = decoded_images(page)
     gifs = [im for im in images if im.format == "GIF"]
     assert len(gifs) == 1 and len(images) >= 4                                 # curves, laps.png, board, GIF
