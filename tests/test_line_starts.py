@@ -83,3 +83,18 @@ def test_reference_line_starts_follow_the_reference_lap():
     u = ref.u_at(np.asarray(info["s"]))
     assert np.all(info["speed"] <= ref.profile.speed_at(u) + 0.5)
     assert np.all(info["speed"] >= 0.85 * ref.profile.speed_at(u) - 0.5)
+
+
+def test_train_option_reaches_the_env_and_the_loop_gives_it_the_reference_line(tmp_path):
+    from pixelracer.train import TrainConfig, train
+    with pytest.raises(ValueError, match=r"line_start_share .* \[0, 1\]"):
+        TrainConfig(line_start_share=1.5)
+    with pytest.raises(ValueError, match="set by their own options"):
+        TrainConfig(env_options='{"line_start_share": 0.5}')
+    cfg = TrainConfig(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                      agent="privileged", line_start_share=1.0, epochs=1, grad_steps_per_epoch=5, warmup_steps=64,
+                      num_envs=2, batch_size=16, eval_laps=0, threads=1, replay_capacity=5000, progress=False,
+                      out=str(tmp_path / "run"))
+    assert cfg.env_config().line_start_share == 1.0
+    summary = train(cfg)                     # every reset is a line start: without the line it would raise
+    assert summary["grad_steps"] == 5

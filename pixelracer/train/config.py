@@ -47,6 +47,9 @@ class TrainConfig:
     w_off_course: float = _f(10.0, "reward weight of the off-course penalty, per second with three tyres off x "
                                    "speed (the paper's 10)")
     w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
+    line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
+                                              "of its speed, for a 20 s episode (default 0: the paper's starts "
+                                              "only; docs/env.md, 'Line starts')")
     env_options: str | None = _f(None, "JSON object of further EnvConfig fields for the training env, e.g. "
                                        "'{\"grayscale\": true, \"image_size\": 32}' (the ablation studies' "
                                        "conditions; docs/env.md lists the fields)")
@@ -156,6 +159,8 @@ class TrainConfig:
             raise ValueError("--demo-bc-weight clones the demonstrations in each batch: it needs --demo-share > 0")
         if self.demo_share > 0 and self.warmup_driver == "random":
             raise ValueError("--demo-share keeps demonstrations: it needs --warmup-driver builtin or teacher")
+        if self.line_start_share is not None and not 0.0 <= self.line_start_share <= 1.0:
+            raise ValueError(f"line_start_share (--line-start-share) must lie in [0, 1], got {self.line_start_share}")
         self.env_option_dict()        # a malformed --env-options is an error before anything runs
         if self.teacher and self.workers > 0:
             raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
@@ -209,8 +214,10 @@ class TrainConfig:
         from ..env import EnvConfig
         from ..env.reward import RewardConfig
         reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall)
+        extra = {} if self.line_start_share is None else {"line_start_share": self.line_start_share}
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
-                         condition=self.condition, image=self.uses_image, reward=reward, **self.env_option_dict())
+                         condition=self.condition, image=self.uses_image, reward=reward, **extra,
+                         **self.env_option_dict())
 
     def env_option_dict(self) -> dict:
         """--env-options parsed and checked: a JSON object whose keys are EnvConfig fields that the
@@ -227,14 +234,15 @@ class TrainConfig:
         if not isinstance(opts, dict):
             raise ValueError(f"--env-options must be a JSON object of EnvConfig fields, got {self.env_options!r}")
         known = {f.name for f in fields(EnvConfig)}
-        set_here = {"scenario", "track", "car", "tyre", "condition", "image", "reward"}
+        set_here = {"scenario", "track", "car", "tyre", "condition", "image", "reward", "line_start_share"}
         unknown = sorted(set(opts) - known)
         if unknown:
             raise ValueError(f"--env-options: unknown EnvConfig field(s) {unknown}; allowed: "
                              f"{', '.join(sorted(known - set_here))}")
         clash = sorted(set(opts) & set_here)
         if clash:
-            raise ValueError(f"--env-options: {clash} are set by their own options (--track, --image, --w-...)")
+            raise ValueError(f"--env-options: {clash} are set by their own options (--track, --image, --w-..., "
+                             "--line-start-share)")
         return opts
 
     def torch_threads(self) -> int:
