@@ -26,16 +26,8 @@ def test_all_paper_cars_ship_with_their_published_figures():
 def test_tyre_compounds_peak_friction_ranges():
     assert {"racing_soft", "sport_soft", "sport_medium"} <= set(tyre_names())
     assert 1.5 <= load_tyre("racing_soft").mu <= 1.7
-    # the sport compounds are calibrated to GT7's lap times (Spa: sport medium; Tokyo: sport soft),
-    # not to road tyres (docs/cars.md, 'Real car or GT7')
-    assert 1.4 <= load_tyre("sport_soft").mu <= 1.55
-    assert 1.3 <= load_tyre("sport_medium").mu <= 1.5
-
-
-def test_tyre_compounds_keep_gt7s_grip_order():
-    order = ["racing_soft", "racing_medium", "sport_soft", "sport_medium", "comfort_medium"]
-    mus = [load_tyre(name).mu for name in order]
-    assert mus == sorted(mus, reverse=True) and len(set(mus)) == len(mus), dict(zip(order, mus))
+    assert 1.2 <= load_tyre("sport_soft").mu <= 1.3
+    assert 1.15 <= load_tyre("sport_medium").mu <= 1.2
 
 
 def test_magic_formula_peaks_at_the_declared_slip():

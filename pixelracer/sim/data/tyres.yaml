@@ -31,9 +31,7 @@ racing_medium:
   estimate: true
 sport_soft:
   full_name: Sport Soft (SS)
-  # calibrated to GT7 (the Tokyo scenario's lap time) and kept above sport medium, GT7's order:
-  # see docs/cars.md, 'Real car or GT7'
-  mu: 1.50
+  mu: 1.27
   C: 1.45
   E: 0.40
   peak_slip_ratio: 0.12
@@ -44,9 +42,7 @@ sport_soft:
   estimate: true
 sport_medium:
   full_name: Sport Medium (SM)
-  # calibrated to GT7 (the Spa scenario's lap time), not to the real car's road tyres (1.15-1.2):
-  # see docs/cars.md, 'Real car or GT7'
-  mu: 1.45
+  mu: 1.20
   C: 1.45
   E: 0.40
   peak_slip_ratio: 0.12
