@@ -1,5 +1,6 @@
 """Car and tyre data files: every shipped one loads with plausible figures; bad files are clear errors."""
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
@@ -26,8 +27,16 @@ def test_all_paper_cars_ship_with_their_published_figures():
 def test_tyre_compounds_peak_friction_ranges():
     assert {"racing_soft", "sport_soft", "sport_medium"} <= set(tyre_names())
     assert 1.5 <= load_tyre("racing_soft").mu <= 1.7
-    assert 1.2 <= load_tyre("sport_soft").mu <= 1.3
-    assert 1.15 <= load_tyre("sport_medium").mu <= 1.2
+    # the sport compounds are calibrated to GT7's lap times (Spa: sport medium; Tokyo: sport soft),
+    # not to road tyres (docs/cars.md, 'Real car or GT7')
+    assert 1.4 <= load_tyre("sport_soft").mu <= 1.55
+    assert 1.3 <= load_tyre("sport_medium").mu <= 1.5
+
+
+def test_tyre_compounds_keep_gt7s_grip_order():
+    order = ["racing_soft", "racing_medium", "sport_soft", "sport_medium", "comfort_medium"]
+    mus = [load_tyre(name).mu for name in order]
+    assert mus == sorted(mus, reverse=True) and len(set(mus)) == len(mus), dict(zip(order, mus))
 
 
 def test_magic_formula_peaks_at_the_declared_slip():
@@ -82,3 +91,18 @@ def test_car_file_by_path(tmp_path):
     path.write_text("mass_kg: [oops")
     with pytest.raises(DataFileError, match="not valid YAML"):
         load_car(str(path))
+
+
+def test_tyre_file_by_path(tmp_path):
+    fixture = Path(__file__).parent / "data" / "road_sport_medium.yaml"     # the learning tests' tyre
+    assert load_tyre(str(fixture)).mu == 1.2
+    own = dict(yaml.safe_load(fixture.read_text()), mu=1.1)
+    path = tmp_path / "my_tyre.yaml"
+    path.write_text(yaml.safe_dump(own))
+    tyre = load_tyre(str(path))
+    assert tyre.name == "my_tyre" and tyre.mu == 1.1
+    path.write_text(yaml.safe_dump(dict(own, mu=9.0)))
+    with pytest.raises(DataFileError, match="my_tyre.yaml.*mu"):
+        load_tyre(str(path))
+    with pytest.raises(UnknownNameError, match="sport_medium"):
+        load_tyre(str(tmp_path / "missing.yaml"))

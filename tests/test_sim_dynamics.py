@@ -92,7 +92,7 @@ def test_alfa_4c_acceleration_and_top_speed():
 
 
 def test_alfa_4c_braking_distance():
-    """100-0 km/h in 33-40 m on sport medium tyres."""
+    """100-0 km/h in 27-38 m on sport medium tyres (a GT7-like sport tyre, docs/cars.md)."""
     w = World(drag_strip(), "alfa_romeo_4c", "sport_medium", num_cars=1)
     w.reset(s=10, speed=100 / 3.6)
     p0 = w.state[0, S.ST_PROGRESS]
@@ -100,7 +100,7 @@ def test_alfa_4c_braking_distance():
         w.step(0.0, 0.0, 1.0, frames=1)
         assert w.time[0] < 10
     distance = w.state[0, S.ST_PROGRESS] - p0
-    assert 33.0 <= distance <= 40.0, distance
+    assert 27.0 <= distance <= 38.0, distance
 
 
 def _max_steady_lateral_g(car, tyre):
@@ -121,7 +121,7 @@ def _max_steady_lateral_g(car, tyre):
 
 def test_alfa_4c_skidpad_lateral_acceleration():
     g = _max_steady_lateral_g("alfa_romeo_4c", "sport_medium")
-    assert 1.0 <= g <= 1.2, g
+    assert 1.1 <= g <= 1.4, g  # GT7-like sport medium, above the real car's "over 1.1 g"
 
 
 def test_grippier_tyres_corner_faster():

@@ -7,6 +7,8 @@ the recipe otherwise unchanged). The student with the teacher must drive clearly
 """
 import time
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -20,7 +22,11 @@ from pixelracer.train.config import TrainConfig, with_recipe
 from pixelracer.train.loop import merge_batches, sample_batch
 from pixelracer.train.recipe import needs_teacher_stage, stage_configs
 
-OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
+# the learning tests' task: the 4C and sport medium as they were before their GT7 calibration
+# (tests/data/quick_shift_4c.yaml says why)
+DATA = Path(__file__).parent / "data"
+OVAL = dict(scenario=None, track="oval", car=str(DATA / "quick_shift_4c.yaml"),
+            tyre=str(DATA / "road_sport_medium.yaml"), condition="day_clear")
 SHAPES = {"image": (64, 64, 3), "proprio": (17,), "course": (531,)}
 
 

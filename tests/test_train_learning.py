@@ -10,12 +10,18 @@
 """
 import time
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from pixelracer.train import TrainConfig, fixed_horizon_return, policy_from_checkpoint, train
 
-OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
+# the learning tests' task: the 4C and sport medium as they were before their GT7 calibration
+# (tests/data/quick_shift_4c.yaml says why)
+DATA = Path(__file__).parent / "data"
+OVAL = dict(scenario=None, track="oval", car=str(DATA / "quick_shift_4c.yaml"),
+            tyre=str(DATA / "road_sport_medium.yaml"), condition="day_clear")
 
 
 def _random_driver(seed: int = 0):

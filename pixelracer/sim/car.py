@@ -286,7 +286,11 @@ def tyre_names() -> list[str]:
 
 
 def load_tyre(name: str) -> Tyre:
-    """A shipped tyre compound by name (see `tyre_names()`)."""
+    """A shipped tyre compound by name (see `tyre_names()`), or a tyre file by path: a YAML mapping of
+    one compound's fields, as an entry of data/tyres.yaml has them."""
+    path = Path(name)
+    if path.suffix.lower() in (".yaml", ".yml") and path.exists():
+        return parse_tyre(_load_yaml(path, str(path)), path.stem, str(path))
     table = _tyre_table()
     if name not in table:
         raise UnknownNameError("tyre", name, list(table))

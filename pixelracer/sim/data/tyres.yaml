@@ -31,7 +31,9 @@ racing_medium:
   estimate: true
 sport_soft:
   full_name: Sport Soft (SS)
-  mu: 1.27
+  # calibrated to GT7 (the Tokyo scenario's lap time) and kept above sport medium, GT7's order:
+  # see docs/cars.md, 'Real car or GT7'
+  mu: 1.50
   C: 1.45
   E: 0.40
   peak_slip_ratio: 0.12
@@ -42,7 +44,9 @@ sport_soft:
   estimate: true
 sport_medium:
   full_name: Sport Medium (SM)
-  mu: 1.20
+  # calibrated to GT7 (the Spa scenario's lap time), not to the real car's road tyres (1.15-1.2):
+  # see docs/cars.md, 'Real car or GT7'
+  mu: 1.45
   C: 1.45
   E: 0.40
   peak_slip_ratio: 0.12

@@ -21,7 +21,7 @@ gearbox:
   ratios: [3.82, 2.38, 1.67, 1.29, 1.00, 0.80]
   final_drive: 3.72
   efficiency: 0.90
-  shift_time_s: 0.05
+  shift_time_s: 0.22   # estimate; holds 0-100 km/h at the published 4.5 s class on the GT7-calibrated sport medium
   shift_up_rpm: 6350
   shift_down_rpm: 3400
 drivetrain: {layout: RWD, tcs: true, lsd_nm_per_rad_s: 60}
