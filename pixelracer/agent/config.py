@@ -65,6 +65,11 @@ class AgentConfig:
     demo_bc_weight: float = 0.0        # ours: behaviour cloning of the demonstrations in the batch (rows marked
                                        # `demo`), actor loss + w * mean|Q| * mean over them of (mu - a_demo)^2
     demo_bc_steps: int = 0             # ours: w falls linearly to 0 over this many gradient steps (0: constant)
+    ai_label_weight: float = 0.0       # ours: DAgger through the replay with the built-in AI as the expert: every
+                                       # replayed state carries the AI's action there (obs key `ai_action`, labelled
+                                       # at collection), actor loss + w * mean|Q| * mean((mu - a_ai)^2); 0: none
+    ai_label_weight_final: float = 0.0  # ours: w falls linearly from ai_label_weight to this over ai_label_steps
+    ai_label_steps: int = 0            # ours: gradient steps of that fall (0: w stays at ai_label_weight)
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
@@ -84,12 +89,13 @@ class AgentConfig:
             raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
         if not 0.0 <= self.actor_avg_tau <= 1.0:
             raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
-        for name in ("distil_weight", "distil_weight_final", "demo_bc_weight"):
+        for name in ("distil_weight", "distil_weight_final", "demo_bc_weight", "ai_label_weight",
+                     "ai_label_weight_final"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
-        if self.distil_anneal_steps < 0 or self.demo_bc_steps < 0:
-            raise ValueError("distil_anneal_steps and demo_bc_steps must be >= 0")
+        if self.distil_anneal_steps < 0 or self.demo_bc_steps < 0 or self.ai_label_steps < 0:
+            raise ValueError("distil_anneal_steps, demo_bc_steps and ai_label_steps must be >= 0")
         if self.pre_tanh_reg < 0:
             raise ValueError(f"pre_tanh_reg must be >= 0, got {self.pre_tanh_reg}")
         for name in ("actor_lr", "critic_lr"):
@@ -121,6 +127,13 @@ class AgentConfig:
         if self.demo_bc_steps <= 0:
             return self.demo_bc_weight
         return self.demo_bc_weight * max(0.0, 1.0 - grad_step / self.demo_bc_steps)
+
+    def ai_label_weight_at(self, grad_step: int) -> float:
+        """The weight of the built-in AI's labels at gradient step `grad_step` (0-based)."""
+        if self.ai_label_steps <= 0:
+            return self.ai_label_weight
+        frac = min(1.0, grad_step / self.ai_label_steps)
+        return self.ai_label_weight + frac * (self.ai_label_weight_final - self.ai_label_weight)
 
     def replace(self, **changes) -> "AgentConfig":
         return dataclasses.replace(self, **changes)

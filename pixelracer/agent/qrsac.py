@@ -29,6 +29,7 @@ from . import losses as L
 from .config import AgentConfig
 from .distributions import head_to_distribution, sample_with_log_prob
 from .networks import Actor, QuantileCritic, count_parameters, needed_keys
+from .replay import AI_ACTION_KEY
 
 
 def to_tensors(obs: dict[str, np.ndarray], device) -> dict[str, torch.Tensor]:
@@ -237,6 +238,11 @@ class QRSAC:
             if bool(rows.any()):
                 bc = L.distillation_loss(dist.mode[rows], a[rows])
                 loss = loss + bc_w * q.detach().abs().mean() * bc
+        ai_w = cfg.ai_label_weight_at(self.grad_steps) if AI_ACTION_KEY in obs else 0.0
+        ai_mse = None
+        if ai_w > 0:
+            ai_mse = L.distillation_loss(dist.mode, obs[AI_ACTION_KEY])
+            loss = loss + ai_w * q.detach().abs().mean() * ai_mse
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.actor_grad_clip > 0:
@@ -262,6 +268,7 @@ class QRSAC:
                 "actor_grad_norm": float(actor_gn), "actor_pre_tanh_abs_max": float(raw.abs().max()),
                 **({"distil_mse": float(distil), "distil_weight": distil_w} if distil is not None else {}),
                 **({"demo_bc_mse": float(bc), "demo_bc_weight": bc_w} if bc is not None else {}),
+                **({"ai_label_mse": float(ai_mse), "ai_label_weight": ai_w} if ai_mse is not None else {}),
             }
 
     # ---- checkpoints ----

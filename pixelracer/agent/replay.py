@@ -30,6 +30,11 @@ from .losses import n_step_returns
 # per slot besides the observation: action (2 float32), reward (float32), 3 flags
 _SLOT_EXTRA_BYTES = 2 * 4 + 4 + 3
 
+# An observation key that is not the env's: the built-in AI's action in that state, written by a collector
+# with a labeller (`train.demo.DemoDriver` without noise) for DAgger through the replay (docs/training.md)
+AI_ACTION_KEY = "ai_action"
+AI_ACTION_SPEC = ((2,), np.dtype(np.float32))
+
 
 @dataclass
 class TransitionChunk:

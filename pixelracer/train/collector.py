@@ -18,15 +18,18 @@ import math
 import numpy as np
 from scipy.special import ndtr
 
-from ..agent.replay import TransitionChunk
+from ..agent.replay import AI_ACTION_KEY, TransitionChunk
 
 
 class Collector:
     """Steps `env` (a RacingVectorEnv) with `policy` (pixelracer.agent.Policy) or random actions."""
 
     def __init__(self, env, policy, keys: tuple[str, ...], stream_offset: int = 0, seed: int | None = None,
-                 noise_rho: float | None = None):
+                 noise_rho: float | None = None, labeller=None):
         self.env, self.policy, self.keys = env, policy, tuple(keys)
+        # labeller(obs, infos) -> (E, 2): the built-in AI's action in every state the collection visits, stored
+        # as the observation key `ai_action` (DAgger through the replay); told `episodes_ended` like a demo
+        self.labeller = labeller
         # exploration noise: per car and action dimension an AR(1) Gaussian z (stationary N(0, 1)), fed
         # through the normal CDF as the policy's uniform sampling noise (and 2u - 1 as the warm-up's
         # random action): marginals unchanged, consecutive draws correlated (default: the agent's noise_rho)
@@ -52,6 +55,8 @@ class Collector:
         obs, self.infos = self.env.reset(seed=self._seed)
         self.obs = {k: obs[k] for k in self.keys}
         self.fresh = True
+        if self.labeller is not None:
+            self.labeller.episodes_ended(np.arange(self.n))
         self.ep_return[:] = 0.0
         self.ep_len[:] = 0
         if self.noise_rho > 0:
@@ -74,6 +79,8 @@ class Collector:
             self._reset()
         T, E = int(steps), self.n
         obs_buf = {k: np.empty((T, E, *self.obs[k].shape[1:]), dtype=self.obs[k].dtype) for k in self.keys}
+        if self.labeller is not None:
+            obs_buf[AI_ACTION_KEY] = np.empty((T, E, 2), dtype=np.float32)
         act = np.empty((T, E, 2), dtype=np.float32)
         rew = np.empty((T, E), dtype=np.float32)
         term = np.empty((T, E), dtype=bool)
@@ -84,6 +91,8 @@ class Collector:
         for t in range(T):
             for k in self.keys:
                 obs_buf[k][t] = self.obs[k]
+            if self.labeller is not None:
+                obs_buf[AI_ACTION_KEY][t] = self.labeller(self.obs, self.infos)
             u = self._noise() if self.noise_rho > 0 else None     # None: independent draws (the default)
             if demo is not None:
                 a = demo(self.obs, self.infos)
@@ -99,12 +108,16 @@ class Collector:
             done = np.nonzero(te | tr)[0]
             if done.size and demo is not None:
                 demo.episodes_ended(done)
+            if done.size and self.labeller is not None:
+                self.labeller.episodes_ended(done)
             if done.size and u is not None:
                 self._z[done] = self.rng.standard_normal((done.size, 2))
             for e in done:
                 fo = info["final_obs"][e]
                 for k in self.keys:
                     finals[k].append(fo[k])
+                if self.labeller is not None:        # an episode's last state starts no transition: no label
+                    finals.setdefault(AI_ACTION_KEY, []).append(np.zeros(2, dtype=np.float32))
                 final_index.append((t, int(e)))
                 ep_returns.append(float(self.ep_return[e]))
                 ep_lengths.append(int(self.ep_len[e]))
@@ -112,8 +125,8 @@ class Collector:
                 self.ep_len[e] = 0
             self.obs = {k: nobs[k] for k in self.keys}
         self.env_steps += T * E
-        final_obs = {k: (np.stack(v) if v else np.empty((0, *obs_buf[k].shape[2:]), dtype=obs_buf[k].dtype))
-                     for k, v in finals.items()}
+        final_obs = {k: (np.stack(finals[k]) if finals.get(k) else
+                         np.empty((0, *obs_buf[k].shape[2:]), dtype=obs_buf[k].dtype)) for k in obs_buf}
         chunk = TransitionChunk(obs=obs_buf, action=act, reward=rew, terminated=term, truncated=trunc,
                                 final_obs=final_obs, final_index=np.array(final_index, dtype=np.int64).reshape(-1, 2),
                                 stream_ids=self.stream_ids.copy(), fresh=self.fresh,

@@ -74,6 +74,11 @@ class TrainConfig:
                                             "units of mean|Q| (default 0)")
     demo_bc_steps: int | None = _f(None, "the cloning weight falls linearly to 0 over this many gradient steps "
                                          "(default 0: constant)")
+    ai_label_weight: float | None = _f(None, "DAgger with the built-in AI: every state the collection visits is "
+                                             "labelled with the AI's action there and the actor is pulled toward "
+                                             "it with this weight, in units of mean|Q| (default 0: none)")
+    ai_label_weight_final: float | None = _f(None, "the AI-label weight falls linearly to this (default 0)")
+    ai_label_steps: int | None = _f(None, "gradient steps of that fall (default 0: the weight stays constant)")
     lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
                               "of --hours (1: constant, the paper)")
     lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
@@ -170,6 +175,8 @@ class TrainConfig:
             raise ValueError(f"teacher_hours must be a finite number >= 0, got {self.teacher_hours}")
         if self.warmup_noise < 0:
             raise ValueError(f"warmup_noise must be >= 0, got {self.warmup_noise}")
+        if self.workers > 0 and (self.ai_label_weight or 0) > 0:
+            raise ValueError("--ai-label-weight labels states in the single-process loop only (use --workers 0)")
         if self.workers > 0 and self.warmup_driver != "random":
             raise ValueError("--warmup-driver builtin runs in the single-process loop only (use --workers 0)")
         if not 0.0 < self.lr_final <= 1.0:
@@ -208,7 +215,10 @@ class TrainConfig:
                                        distil_weight=self.distil_weight if self.teacher else None,
                                        distil_weight_final=self.distil_weight_final,
                                        distil_anneal_steps=self.distil_anneal_steps,
-                                       demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps)
+                                       demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
+                                       ai_label_weight=self.ai_label_weight,
+                                       ai_label_weight_final=self.ai_label_weight_final,
+                                       ai_label_steps=self.ai_label_steps)
 
     def env_config(self):
         from ..env import EnvConfig

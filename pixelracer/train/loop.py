@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from ..agent import QRSAC, Policy, SequenceReplay, capacity_for_budget, check_fits, needed_keys
-from ..agent.replay import obs_specs_from_space
+from ..agent.replay import AI_ACTION_KEY, AI_ACTION_SPEC, obs_specs_from_space
 from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
 from .collector import Collector
 from .config import TrainConfig
@@ -121,6 +121,8 @@ def train(cfg: TrainConfig) -> dict:
     space = env.single_observation_space
     keys = needed_keys(agent_cfg.variant)
     specs = obs_specs_from_space(space, keys)
+    if agent_cfg.ai_label_weight > 0:
+        specs[AI_ACTION_KEY] = AI_ACTION_SPEC
     capacity = cfg.replay_capacity or capacity_for_budget(cfg.replay_gb, specs)
     check_fits(capacity, specs)                      # before anything big is allocated
     obs_shapes = {k: tuple(space[k].shape) for k in space.spaces}
@@ -129,7 +131,7 @@ def train(cfg: TrainConfig) -> dict:
     replay = SequenceReplay(cfg.num_envs, specs, capacity, agent_cfg.n_step, agent_cfg.gamma, seed=cfg.seed,
                             check_memory=False)
     policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
-    collector = Collector(env, policy, keys, seed=cfg.seed)
+    collector = Collector(env, policy, keys, seed=cfg.seed, labeller=ai_labeller(env) if AI_ACTION_KEY in specs else None)
     state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
     teacher = load_teacher(cfg.teacher, env_cfg, obs_shapes) if cfg.teacher else None
     if teacher is not None:
@@ -267,6 +269,12 @@ def train(cfg: TrainConfig) -> dict:
                "last_eval": state["history"][-1] if state["history"] else None}
     atomic_json(summary, os.path.join(cfg.out, "summary.json"))
     return summary
+
+
+def ai_labeller(env):
+    """The built-in AI without noise, one per car of `env`: the labels of DAgger through the replay."""
+    from .demo import DemoDriver
+    return DemoDriver(env, noise=0.0)
 
 
 def make_demo_replay(cfg: TrainConfig, specs, agent_cfg) -> SequenceReplay:
