@@ -19,6 +19,13 @@ def check_choice(kind: str, value: str, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"unknown {kind} {value!r}; allowed: {', '.join(allowed)}")
 
 
+def _linear_fall(start: float, final: float, steps: int, step: int) -> float:
+    """A weight that moves linearly from `start` to `final` over `steps` steps (0 steps: stays at start)."""
+    if steps <= 0:
+        return start
+    return start + min(1.0, step / steps) * (final - start)
+
+
 @dataclass(frozen=True)
 class AgentConfig:
     """Everything that defines an agent (networks + learner), independent of the task.
@@ -117,10 +124,7 @@ class AgentConfig:
 
     def distil_weight_at(self, grad_step: int) -> float:
         """The distillation weight at gradient step `grad_step` of the student (0-based)."""
-        if self.distil_anneal_steps <= 0:
-            return self.distil_weight
-        frac = min(1.0, grad_step / self.distil_anneal_steps)
-        return self.distil_weight + frac * (self.distil_weight_final - self.distil_weight)
+        return _linear_fall(self.distil_weight, self.distil_weight_final, self.distil_anneal_steps, grad_step)
 
     def demo_bc_weight_at(self, grad_step: int) -> float:
         """The demonstration behaviour-cloning weight at gradient step `grad_step` (0-based)."""
@@ -130,10 +134,7 @@ class AgentConfig:
 
     def ai_label_weight_at(self, grad_step: int) -> float:
         """The weight of the built-in AI's labels at gradient step `grad_step` (0-based)."""
-        if self.ai_label_steps <= 0:
-            return self.ai_label_weight
-        frac = min(1.0, grad_step / self.ai_label_steps)
-        return self.ai_label_weight + frac * (self.ai_label_weight_final - self.ai_label_weight)
+        return _linear_fall(self.ai_label_weight, self.ai_label_weight_final, self.ai_label_steps, grad_step)
 
     def replace(self, **changes) -> "AgentConfig":
         return dataclasses.replace(self, **changes)
