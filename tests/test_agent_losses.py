@@ -88,6 +88,14 @@ def test_twin_critic_picks_lower_mean_per_sample():
     assert not torch.equal(L.select_lower_mean(z1, z2), torch.minimum(z1, z2))
 
 
+def test_actor_combines_twin_critic_means_by_min_or_mean():
+    q1, q2 = torch.tensor([1.0, 7.0, -2.0]), torch.tensor([3.0, 5.0, -6.0])
+    assert torch.equal(L.combine_critic_means(q1, q2), torch.tensor([1.0, 5.0, -6.0]))      # default: SAC's min
+    assert torch.equal(L.combine_critic_means(q1, q2, "mean"), torch.tensor([2.0, 6.0, -4.0]))
+    with pytest.raises(ValueError, match="allowed: min, mean"):
+        L.combine_critic_means(q1, q2, "max")
+
+
 def test_critic_target_soft_bootstrap():
     t = L.critic_target(torch.tensor([1.0]), torch.tensor([0.5]), torch.tensor([[2.0, 4.0]]), torch.tensor([-1.0]), 0.01)
     assert torch.allclose(t, torch.tensor([[2.005, 3.005]]))

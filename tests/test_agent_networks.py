@@ -109,6 +109,25 @@ def test_learner_update_and_policy(variant):
     assert isinstance(pol, Policy)
 
 
+def test_actor_q_mean_changes_only_the_actor_step_where_the_critics_disagree():
+    """`actor_q` is the actor's combination of the twin critics; the critic step is the same."""
+    obs = {k: v.numpy() for k, v in _obs(8, ("proprio", "course")).items()}
+    batch = {"obs": obs, "next_obs": obs, "action": np.random.default_rng(1).uniform(-1, 1, (8, 2)).astype(np.float32),
+             "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}
+    learners = {how: QRSAC(AgentConfig.from_preset("compact", "privileged", batch_size=8, actor_q=how), SHAPES, seed=0)
+                for how in ("min", "mean")}
+    for how, learner in learners.items():
+        with torch.no_grad():     # make the twin critics disagree: shift the second one's output by +100
+            learner.critics[1].head[-1].bias += 100.0 / learner.critics[1].value_scale
+        learners[how] = (learner, learner.update(batch))
+    (lmin, mmin), (lmean, mmean) = learners["min"], learners["mean"]
+    assert mmin["critic_loss"] == pytest.approx(mmean["critic_loss"])
+    assert mmin["actor_loss"] != pytest.approx(mmean["actor_loss"])    # mean sees Q about 50 higher
+    assert mmean["actor_loss"] < mmin["actor_loss"] - 10.0
+    with pytest.raises(ValueError, match="actor_q"):
+        AgentConfig.from_preset("compact", "privileged", actor_q="max")
+
+
 def test_critic_gradients_are_clipped():
     cfg = AgentConfig.from_preset("compact", "privileged", batch_size=16, critic_grad_clip=1e-3)
     learner = QRSAC(cfg, SHAPES, seed=0)

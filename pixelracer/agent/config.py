@@ -12,6 +12,7 @@ from dataclasses import dataclass
 VARIANTS = ("vision", "symmetric", "privileged")
 PRESETS = ("paper", "compact")
 DISTRIBUTIONS = ("truncated", "tanh")
+ACTOR_Q = ("min", "mean")
 
 
 def check_choice(kind: str, value: str, allowed: tuple[str, ...]) -> None:
@@ -77,11 +78,16 @@ class AgentConfig:
                                        # at collection), actor loss + w * mean|Q| * mean((mu - a_ai)^2); 0: none
     ai_label_weight_final: float = 0.0  # ours: w falls linearly from ai_label_weight to this over ai_label_steps
     ai_label_steps: int = 0            # ours: gradient steps of that fall (0: w stays at ai_label_weight)
+    actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
+                                       # paper's) | mean (ours, issue 14: less pessimism where the critics
+                                       # disagree, which is where the policy has rarely driven); the critics'
+                                       # target keeps the lower critic either way
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
         check_choice("preset", self.preset, PRESETS)
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
+        check_choice("actor_q", self.actor_q, ACTOR_Q)
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if not 0.0 < self.gamma <= 1.0:

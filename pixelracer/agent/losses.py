@@ -79,6 +79,16 @@ def select_lower_mean(z1: torch.Tensor, z2: torch.Tensor) -> torch.Tensor:
     return torch.where(pick2, z2, z1)
 
 
+def combine_critic_means(q1: torch.Tensor, q2: torch.Tensor, how: str = "min") -> torch.Tensor:
+    """(B,) x 2 -> (B,): the twin critics' mean values combined for the actor's loss: their
+    elementwise minimum (`min`, SAC's clipped double Q) or their average (`mean`)."""
+    if how == "min":
+        return torch.minimum(q1, q2)
+    if how == "mean":
+        return 0.5 * (q1 + q2)
+    raise ValueError(f"unknown critic combination {how!r}; allowed: min, mean")
+
+
 def critic_target(returns: torch.Tensor, discount: torch.Tensor, next_quantiles: torch.Tensor,
                   next_log_prob: torch.Tensor, alpha: float) -> torch.Tensor:
     """(B,), (B,), (B, N), (B,) -> (B, N) soft n-step distributional target (no gradient)."""

@@ -7,7 +7,8 @@ One `update(batch)` is one gradient step of the critics and then of the actor:
    T = R + gamma^m (Z - alpha log pi(a'|s')) (zero discount after a termination).
 2. critics: the quantile Huber loss of each critic's 32 mid-point quantiles against T; Adam; the
    gradients of both critics clipped together to a global norm (10).
-3. actor: a ~ pi(.|s) reparameterised; loss mean(alpha log pi(a|s) - min_k mean_i Z_k,i(s, a)); Adam.
+3. actor: a ~ pi(.|s) reparameterised; loss mean(alpha log pi(a|s) - min_k mean_i Z_k,i(s, a)); Adam (`actor_q`
+   'mean': the average over k instead of the minimum).
 4. targets: theta' <- (1 - tau) theta' + tau theta.
 
 5. (optional, `actor_avg_tau` = r > 0) the averaged actor: theta_avg <- theta_avg + r_k (theta - theta_avg)
@@ -220,7 +221,7 @@ class QRSAC:
         raw = self.actor.raw(obs)
         dist = head_to_distribution(raw, self.actor.distribution, self.actor.std_min, self.actor.std_max)
         new_a, logp = sample_with_log_prob(dist, self.generator)
-        q = torch.minimum(*(c(obs, new_a).mean(dim=1) for c in self.critics))
+        q = L.combine_critic_means(*(c(obs, new_a).mean(dim=1) for c in self.critics), how=cfg.actor_q)
         actor_loss = L.actor_loss(logp, q, cfg.alpha)
         raw_sq = (raw * raw).mean()
         loss = actor_loss + cfg.pre_tanh_reg * raw_sq if cfg.pre_tanh_reg > 0 else actor_loss

@@ -11,7 +11,7 @@ import math
 import os
 from dataclasses import dataclass, field, fields
 
-from ..agent.config import DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
+from ..agent.config import ACTOR_Q, DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
 
 
 WARMUP_DRIVERS = ("random", "builtin", "teacher")
@@ -79,6 +79,9 @@ class TrainConfig:
                                              "it with this weight, in units of mean|Q| (default 0: none)")
     ai_label_weight_final: float | None = _f(None, "the AI-label weight falls linearly to this (default 0)")
     ai_label_steps: int | None = _f(None, "gradient steps of that fall (default 0: the weight stays constant)")
+    actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
+                                   "the default) or mean (less pessimism where the critics disagree)",
+                             choices=ACTOR_Q)
     lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
                               "of --hours (1: constant, the paper)")
     lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
@@ -218,7 +221,7 @@ class TrainConfig:
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
-                                       ai_label_steps=self.ai_label_steps)
+                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q)
 
     def env_config(self):
         from ..env import EnvConfig
