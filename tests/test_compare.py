@@ -128,3 +128,16 @@ def test_a_checkpoint_against_the_reference_and_a_stored_lap(tiny_checkpoint, tm
     assert main(["compare", "--checkpoint", tiny_checkpoint, "--reference", "--track", "monza",
                  "--out", str(tmp_path / "x")]) == 2
     assert "trained on" in capsys.readouterr().err
+
+
+def test_a_first_driver_that_does_not_finish_still_gets_its_plot(tiny_checkpoint, tmp_path, capsys):
+    """Segments past the first driver's reach have no delta for the others: shown as times only."""
+    out = tmp_path / "cmp"
+    assert main(["compare", "--checkpoint", tiny_checkpoint, "--reference", "--max-lap-s", "3",
+                 "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    first = data["drivers"][0]
+    assert not first["completed"] and first["lap_s"] is None       # 3 s is far too short for an oval lap
+    late = [s for s in data["segments"] if s["time_s"]["run/last"] is None]
+    assert late and all(s["delta_s"]["reference lap"] is None and s["time_s"]["reference lap"] > 0 for s in late)
+    assert (out / "compare.png").stat().st_size > 10_000

@@ -552,7 +552,7 @@ def plot_comparison(report: dict, traces: Sequence[LapTrace], ref, path: str | o
             if t is None:
                 row_cells.append("-")
                 row_cols.append("white")
-            elif i == 0:
+            elif i == 0 or dl is None:      # no delta where the first driver has no time for the segment
                 row_cells.append(f"{t:.2f}")
                 row_cols.append("white")
             else:
@@ -560,7 +560,7 @@ def plot_comparison(report: dict, traces: Sequence[LapTrace], ref, path: str | o
                 row_cols.append("#c8e6c9" if dl < -0.005 else ("#ffcdd2" if dl > 0.005 else "white"))
         total = report["drivers"][i]["lap_s"]
         gap = report["drivers"][i]["gap_to_first_s"]
-        row_cells.append("-" if total is None else (f"{total:.3f}" if i == 0 else f"{total:.3f} ({gap:+.3f})"))
+        row_cells.append("-" if total is None else (f"{total:.3f}" if i == 0 or gap is None else f"{total:.3f} ({gap:+.3f})"))
         row_cols.append("white")
         cells.append(row_cells)
         cell_colours.append(row_cols)
