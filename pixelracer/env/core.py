@@ -16,7 +16,7 @@ from ..sim import World
 from ..sim import state as S
 from .config import EnvConfig
 from .observation import COURSE_MIN_SPEED, COURSE_POINTS, build_proprio, course_points
-from .reward import reward_components, total_reward
+from .reward import RewardConfig, reward_components, total_reward
 
 STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +-3 degrees a step
 FRAMES = 6
@@ -121,6 +121,12 @@ class RaceCore:
     # ---- resets ----
     def seed(self, i: int, seed: int | None) -> None:
         self.rngs[i] = np.random.default_rng(seed)
+
+    def set_reward(self, reward: RewardConfig) -> None:
+        """Use these reward weights from the next step on (a training schedule's later weights)."""
+        if not isinstance(reward, RewardConfig):
+            raise TypeError(f"set_reward takes a RewardConfig, got {type(reward).__name__}")
+        self.cfg = self.cfg.replace(reward=reward)
 
     def set_line_starts(self, starts: LineStarts | None) -> None:
         """The line that `EnvConfig.line_start_share` of the random resets start on (None: none)."""

@@ -94,6 +94,11 @@ class RacingEnv(gym.Env):
         """The line (`LineStarts`) that `line_start_share` of the random resets start on; None: none."""
         self.core.set_line_starts(starts)
 
+    def set_reward(self, reward) -> None:
+        """Use these reward weights (a `RewardConfig`) from the next step on; `cfg` shows them."""
+        self.core.set_reward(reward)
+        self.cfg = self.core.cfg
+
     @staticmethod
     def _first(batch: dict) -> dict:
         return {k: v[0] for k, v in batch.items()}
@@ -182,6 +187,11 @@ class RacingVectorEnv(VectorEnv):
     def set_line_starts(self, starts) -> None:
         """The line (`LineStarts`) that `line_start_share` of the random resets start on; None: none."""
         self.core.set_line_starts(starts)
+
+    def set_reward(self, reward) -> None:
+        """Use these reward weights (a `RewardConfig`) from the next step on; `cfg` shows them."""
+        self.core.set_reward(reward)
+        self.cfg = self.core.cfg
 
     @staticmethod
     def _batch_infos(infos: list[dict]) -> dict:

@@ -46,6 +46,10 @@ class TrainConfig:
     condition: str | None = _f(None, "visual condition instead of the scenario's")
     w_off_course: float = _f(10.0, "reward weight of the off-course penalty, per second with three tyres off x "
                                    "speed (the paper's 10)")
+    w_off_course_late: float | None = _f(None, "from --w-off-course-late-from hours on, the collection's off-course "
+                                               "weight (transitions already in the replay keep theirs; default: "
+                                               "none, --w-off-course throughout)")
+    w_off_course_late_from: float = _f(0.0, "hours of training after which --w-off-course-late applies")
     w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed, for a 20 s episode (default 0: the paper's starts "
@@ -146,6 +150,14 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
         if self.hours < 0 or self.epochs < 0:
             raise ValueError("hours and epochs must be >= 0")
+        if self.w_off_course_late is not None:
+            if not (math.isfinite(self.w_off_course_late) and self.w_off_course_late >= 0.0):
+                raise ValueError(f"w_off_course_late must be a finite weight >= 0, got {self.w_off_course_late}")
+            if not self.hours or not 0.0 <= self.w_off_course_late_from < self.hours:
+                raise ValueError("--w-off-course-late needs --hours and --w-off-course-late-from H with "
+                                 f"0 <= H < --hours; got H = {self.w_off_course_late_from}, hours = {self.hours}")
+            if self.workers > 0:
+                raise ValueError("--w-off-course-late runs in the single-process loop only (use --workers 0)")
         if self.utd <= 0:
             raise ValueError(f"utd must be > 0, got {self.utd}")
         if self.num_envs < 1 or self.chunk_steps < 1:
@@ -205,6 +217,14 @@ class TrainConfig:
             return 1.0
         frac = min(1.0, (elapsed_h - self.lr_decay_start) / (self.hours - self.lr_decay_start))
         return 1.0 + frac * (self.lr_final - 1.0)
+
+    def reward_at(self, elapsed_h: float):
+        """The collection's reward weights after `elapsed_h` hours of training (None: those of
+        `env_config`, unchanged)."""
+        if self.w_off_course_late is None or elapsed_h < self.w_off_course_late_from:
+            return None
+        from ..env.reward import RewardConfig
+        return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall)
 
     @property
     def uses_image(self) -> bool:

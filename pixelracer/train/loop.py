@@ -199,6 +199,13 @@ def train(cfg: TrainConfig) -> dict:
     try:
         while not done():
             warm = state["env_steps"] < cfg.warmup_steps
+            late_reward = cfg.reward_at((time.perf_counter() - start_wall) / 3600.0)
+            if late_reward is not None and env.cfg.reward != late_reward:
+                env.set_reward(late_reward)
+                writer.scalar("collect/w_off_course", late_reward.w_off_course, state["grad_steps"])
+                if bar is not None:
+                    bar.write(f"from {cfg.w_off_course_late_from:g} h (grad step {state['grad_steps']}): off-course "
+                              f"weight {late_reward.w_off_course:g}")
             chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
             if warm and demo_replay is not None:
