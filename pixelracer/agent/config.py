@@ -57,6 +57,11 @@ class AgentConfig:
     noise_rho: float = 0.0             # ours: collection's sampling noise is AR(1) across steps with this
                                        # correlation (uniform marginals, so each action is still drawn from the
                                        # policy; 0: independent draws)
+    pedal_noise: float = 0.0           # ours (issue 14): std of an extra AR(1) Gaussian added to the pedal of every
+                                       # collected action (clipped to [-1, 1]; not the warm-up's): sustained
+                                       # throttle and brake deviations, whose value a critic can see where the
+                                       # policy's own per-step noise averages out within a step or two (0: none)
+    pedal_noise_rho: float = 0.9       # ours: its step-to-step correlation (0.9: about a second at 10 Hz)
     pre_tanh_reg: float = 0.0          # ours: actor loss + pre_tanh_reg * mean(raw^2) over the actor's 4 outputs
                                        # before their tanh (SAC's reference code: 1e-3 on mean and log-std);
                                        # keeps Adam from driving them into saturation (docs/agent.md)
@@ -100,6 +105,10 @@ class AgentConfig:
             raise ValueError("need 0 < std_min < std_max")
         if not 0.0 <= self.noise_rho < 1.0:
             raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
+        if not (math.isfinite(self.pedal_noise) and self.pedal_noise >= 0.0):
+            raise ValueError(f"pedal_noise must be a finite std >= 0, got {self.pedal_noise}")
+        if not 0.0 <= self.pedal_noise_rho < 1.0:
+            raise ValueError(f"pedal_noise_rho must lie in [0, 1), got {self.pedal_noise_rho}")
         if not 0.0 <= self.actor_avg_tau <= 1.0:
             raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
         for name in ("distil_weight", "distil_weight_final", "demo_bc_weight", "ai_label_weight",

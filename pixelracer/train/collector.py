@@ -37,6 +37,13 @@ class Collector:
             noise_rho = float(getattr(getattr(policy, "cfg", None), "noise_rho", 0.0))
         self.noise_rho = float(noise_rho)
         self._z = None
+        # extra pedal noise on the policy's actions (the agent's pedal_noise, pedal_noise_rho): its own
+        # random stream, so the other draws are the same with and without it
+        agent_cfg = getattr(policy, "cfg", None)
+        self.pedal_noise = float(getattr(agent_cfg, "pedal_noise", 0.0))
+        self.pedal_noise_rho = float(getattr(agent_cfg, "pedal_noise_rho", 0.0))
+        self._pedal_rng = np.random.default_rng(None if seed is None else [int(seed), 7919])
+        self._zp = None
         self.n = env.num_envs
         self.stream_ids = np.arange(stream_offset, stream_offset + self.n)
         self.rng = np.random.default_rng(seed)
@@ -61,6 +68,8 @@ class Collector:
         self.ep_len[:] = 0
         if self.noise_rho > 0:
             self._z = self.rng.standard_normal((self.n, 2))
+        if self.pedal_noise > 0:
+            self._zp = self._pedal_rng.standard_normal(self.n)
 
     def _noise(self) -> np.ndarray:
         """(E, 2) uniform(0, 1) noise for this step (a car whose episode ended restarts its z)."""
@@ -68,6 +77,14 @@ class Collector:
         eps = self.rng.standard_normal((self.n, 2))
         self._z = rho * self._z + math.sqrt(1.0 - rho * rho) * eps
         return ndtr(self._z)
+
+    def _add_pedal_noise(self, a: np.ndarray) -> np.ndarray:
+        """The policy's actions with this step's AR(1) pedal noise added (stationary std `pedal_noise`)."""
+        rho = self.pedal_noise_rho
+        self._zp = rho * self._zp + math.sqrt(1.0 - rho * rho) * self._pedal_rng.standard_normal(self.n)
+        a = np.array(a, dtype=np.float32, copy=True)
+        a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp, -1.0, 1.0)
+        return a
 
     def collect(self, steps: int, random_actions: bool = False, demo=None) -> TransitionChunk:
         """`steps` steps of every car (steps * num_envs transitions).
@@ -100,6 +117,8 @@ class Collector:
                 a = (self.rng.uniform(-1.0, 1.0, (E, 2)) if u is None else 2.0 * u - 1.0).astype(np.float32)
             else:
                 a = self.policy.act(self.obs, deterministic=False, noise=u)
+                if self.pedal_noise > 0:
+                    a = self._add_pedal_noise(a)
             nobs, r, te, tr, info = self.env.step(a)
             self.infos = info
             act[t], rew[t], term[t], trunc[t] = a, r, te, tr
@@ -112,6 +131,8 @@ class Collector:
                 self.labeller.episodes_ended(done)
             if done.size and u is not None:
                 self._z[done] = self.rng.standard_normal((done.size, 2))
+            if done.size and self._zp is not None:
+                self._zp[done] = self._pedal_rng.standard_normal(done.size)
             for e in done:
                 fo = info["final_obs"][e]
                 for k in self.keys:

@@ -83,6 +83,9 @@ class TrainConfig:
                                              "it with this weight, in units of mean|Q| (default 0: none)")
     ai_label_weight_final: float | None = _f(None, "the AI-label weight falls linearly to this (default 0)")
     ai_label_steps: int | None = _f(None, "gradient steps of that fall (default 0: the weight stays constant)")
+    pedal_noise: float | None = _f(None, "std of an extra AR(1) Gaussian noise on the pedal of collected actions "
+                                         "(sustained throttle/brake deviations; default 0: none)")
+    pedal_noise_rho: float | None = _f(None, "its step-to-step correlation (default 0.9)")
     actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
                                    "the default) or mean (less pessimism where the critics disagree)",
                              choices=ACTOR_Q)
@@ -241,7 +244,8 @@ class TrainConfig:
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
-                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q)
+                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q,
+                                       pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho)
 
     def env_config(self):
         from ..env import EnvConfig
