@@ -22,9 +22,8 @@ import torch
 
 from pixelracer.agent import AgentConfig
 from pixelracer.agent.qrsac import QRSAC, to_tensors
-from pixelracer.env import RacingEnv
-from pixelracer.reference.reference import compute_reference
-from pixelracer.train.checkpoint import env_config_from_checkpoint, load_checkpoint
+from pixelracer.train.checkpoint import load_checkpoint
+from probe_straights import flying_start_env   # this folder's probe: the same protocol start
 
 PEDALS = torch.linspace(-1.0, 1.0, 21)
 BRANCH_M = (1600.0, 3300.0, 4500.0)        # Curva Grande, the back straight, before the Parabolica
@@ -32,14 +31,7 @@ FULL_S = (0.0, 1.0, 2.0, 4.0)
 
 
 def _lap_env(ck: dict):
-    cfg = env_config_from_checkpoint(ck).replace(line_start_share=0.0, episode_seconds=300.0)
-    names = cfg.resolved()
-    ref = compute_reference(names["track"], names["car"], names["tyre"])
-    start = ref.flying_start()
-    env = RacingEnv(cfg)
-    obs, info = env.reset(seed=0, options={"s": ref.track.length - start.run_up_m, "offset": start.offset,
-                                           "speed": start.speed, "heading_offset": start.heading_offset})
-    return env, obs, info, start.run_up_m
+    return flying_start_env(ck, 300.0)
 
 
 def _learner(ck: dict) -> QRSAC:

@@ -29,25 +29,32 @@ PROBES = ((400.0, 265.0), (500.0, 265.0), (600.0, 258.0), (1700.0, 223.0), (3600
 PEDALS = np.linspace(-1.0, 1.0, 9)
 
 
-def lap_sections(ck_path: str, laps: int = 1, section_m: float = 100.0) -> dict:
-    pol, ck = policy_from_checkpoint(ck_path)
-    cfg = env_config_from_checkpoint(ck).replace(episode_seconds=150.0 * (laps + 1), line_start_share=0.0)
+def flying_start_env(ck: dict, episode_seconds: float):
+    """The checkpoint's env (no line starts), reset at the flying-lap protocol's start: (env, obs, info,
+    run-up in metres before the line)."""
+    cfg = env_config_from_checkpoint(ck).replace(episode_seconds=episode_seconds, line_start_share=0.0)
     names = cfg.resolved()
     ref = compute_reference(names["track"], names["car"], names["tyre"])
     start = ref.flying_start()
     env = RacingEnv(cfg)
     obs, info = env.reset(seed=0, options={"s": ref.track.length - start.run_up_m, "offset": start.offset,
                                            "speed": start.speed, "heading_offset": start.heading_offset})
+    return env, obs, info, start.run_up_m
+
+
+def lap_sections(ck_path: str, laps: int = 1, section_m: float = 100.0) -> dict:
+    pol, ck = policy_from_checkpoint(ck_path)
+    env, obs, info, run_up = flying_start_env(ck, 150.0 * (laps + 1))
     rows = []
     for _ in range(int(150 * 10 * (laps + 1))):
         a = pol.act({k: v[None] for k, v in obs.items()}, True)[0]
         obs, _, _, _, info = env.step(a)
-        rows.append((info["progress"] - start.run_up_m, info["speed"] * 3.6, float(a[1]), info["gear"]))
+        rows.append((info["progress"] - run_up, info["speed"] * 3.6, float(a[1]), info["gear"]))
         if info["lap_count"] >= laps:
             break
     rows = np.array(rows)
     out = []
-    for s0 in np.arange(0.0, ref.track.length, section_m):
+    for s0 in np.arange(0.0, env.core.track.length, section_m):
         m = (rows[:, 0] >= s0) & (rows[:, 0] < s0 + section_m)
         if m.any():
             out.append({"from_m": float(s0), "speed_kmh": round(float(rows[m, 1].mean()), 1),
