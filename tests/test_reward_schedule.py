@@ -43,6 +43,18 @@ def test_reward_at_switches_at_the_given_hour_and_bad_options_are_refused():
             TrainConfig(**opts)
 
 
+def test_reward_at_can_switch_at_a_gradient_step():
+    cfg = TrainConfig(**OVAL, agent="privileged", w_off_course_late=25.0, w_off_course_late_from_step=3000)
+    assert cfg.reward_at(9.0, 2999) is None                                 # no --hours needed; hours ignored
+    assert cfg.reward_at(0.0, 3000) == RewardConfig(w_off_course=25.0, w_wall=10.0)
+    for bad, match in [(dict(w_off_course_late_from=0.5, hours=1.0), "not both"),
+                       (dict(w_off_course_late_from_step=-1), "gradient step >= 0"),
+                       (dict(w_off_course_late=None), "needs --w-off-course-late W")]:
+        opts = dict(OVAL, agent="privileged", w_off_course_late=25.0, w_off_course_late_from_step=3000) | bad
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(**opts)
+
+
 def test_the_loop_switches_the_collection_weight(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     out = str(tmp_path / "run")
@@ -53,3 +65,16 @@ def test_the_loop_switches_the_collection_weight(tmp_path):
     acc = EventAccumulator(os.path.join(out, "tb"))
     acc.Reload()
     assert [e.value for e in acc.Scalars("collect/w_off_course")] == [30.0]      # switched once, at the start
+
+
+def test_the_loop_switches_at_the_given_gradient_step(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    out = str(tmp_path / "run")
+    cfg = TrainConfig(**OVAL, agent="privileged", epochs=1, grad_steps_per_epoch=12, warmup_steps=200, utd=0.25,
+                      num_envs=2, batch_size=16, eval_laps=0, threads=1, replay_capacity=5_000, progress=False,
+                      w_off_course_late=30.0, w_off_course_late_from_step=6, out=out)
+    train(cfg)
+    acc = EventAccumulator(os.path.join(out, "tb"))
+    acc.Reload()
+    (switch,) = acc.Scalars("collect/w_off_course")
+    assert switch.value == 30.0 and 6 <= switch.step < 12     # at the first chunk from step 6 (4 steps a chunk)

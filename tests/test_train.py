@@ -173,3 +173,18 @@ def test_reference_times_for_a_custom_track_car_and_tyre():
     assert ref["available"] and ref["track"] == "oval" and ref["car"] == "alfa_romeo_4c"
     assert 15.0 < ref["reference_lap_s"] < ref["builtin_ai_best_lap_s"] < 40.0
     assert not reference_times(None)["available"]
+
+
+def test_learning_rate_schedule_in_gradient_steps():
+    c = TrainConfig(epochs=10, grad_steps_per_epoch=100, lr_final=0.2, lr_decay_start_step=500)
+    assert [c.lr_scale(99.0, g) for g in (0, 250, 500)] == [1.0, 1.0, 1.0]   # hours do not matter
+    assert c.lr_scale(0.0, 750) == pytest.approx(0.6) and c.lr_scale(0.0, 1000) == pytest.approx(0.2)
+    assert c.lr_scale(0.0, 5000) == pytest.approx(0.2)                        # held after --epochs
+    hourly = TrainConfig(hours=2.0, epochs=10, grad_steps_per_epoch=100, lr_final=0.2, lr_decay_start=1.0)
+    assert hourly.lr_scale(0.5, 900) == 1.0                                   # the hours' schedule ignores steps
+    base = dict(epochs=10, grad_steps_per_epoch=100, lr_final=0.2, lr_decay_start_step=500)
+    for bad, match in [(dict(epochs=0, hours=1.0), "give --epochs"), (dict(lr_decay_start_step=1000), r"\[0, epochs"),
+                       (dict(lr_decay_start_step=-1), r"\[0, epochs"), (dict(lr_final=1.0), "--lr-final F"),
+                       (dict(hours=2.0, lr_decay_start=1.0), "not both")]:
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(**(base | bad))

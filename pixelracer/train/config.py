@@ -50,6 +50,9 @@ class TrainConfig:
                                                "weight (transitions already in the replay keep theirs; default: "
                                                "none, --w-off-course throughout)")
     w_off_course_late_from: float = _f(0.0, "hours of training after which --w-off-course-late applies")
+    w_off_course_late_from_step: int | None = _f(None, "instead of --w-off-course-late-from: the gradient step from "
+                                                       "which --w-off-course-late applies (the same switch on every "
+                                                       "machine)")
     w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed, for a 20 s episode (default 0: the paper's starts "
@@ -92,6 +95,9 @@ class TrainConfig:
     lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
                               "of --hours (1: constant, the paper)")
     lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
+    lr_decay_start_step: int | None = _f(None, "instead of --lr-decay-start: the gradient step at which the decay "
+                                               "begins; it then reaches --lr-final at the end of --epochs (needs "
+                                               "--epochs: a schedule in gradient steps, the same on every machine)")
     # schedule
     hours: float = _f(0.0, "wall-clock budget in hours (0: none)")
     epochs: int = _f(0, "stop after this many epochs (0: none)")
@@ -156,11 +162,21 @@ class TrainConfig:
         if self.w_off_course_late is not None:
             if not (math.isfinite(self.w_off_course_late) and self.w_off_course_late >= 0.0):
                 raise ValueError(f"w_off_course_late must be a finite weight >= 0, got {self.w_off_course_late}")
-            if not self.hours or not 0.0 <= self.w_off_course_late_from < self.hours:
+            if self.w_off_course_late_from_step is not None:
+                if self.w_off_course_late_from != 0.0:
+                    raise ValueError("give the switch of --w-off-course-late in hours (--w-off-course-late-from) "
+                                     "or in gradient steps (--w-off-course-late-from-step), not both")
+                if self.w_off_course_late_from_step < 0:
+                    raise ValueError("w_off_course_late_from_step must be a gradient step >= 0, got "
+                                     f"{self.w_off_course_late_from_step}")
+            elif not self.hours or not 0.0 <= self.w_off_course_late_from < self.hours:
                 raise ValueError("--w-off-course-late needs --hours and --w-off-course-late-from H with "
-                                 f"0 <= H < --hours; got H = {self.w_off_course_late_from}, hours = {self.hours}")
+                                 f"0 <= H < --hours (or --w-off-course-late-from-step N); got H = "
+                                 f"{self.w_off_course_late_from}, hours = {self.hours}")
             if self.workers > 0:
                 raise ValueError("--w-off-course-late runs in the single-process loop only (use --workers 0)")
+        elif self.w_off_course_late_from_step is not None:
+            raise ValueError("--w-off-course-late-from-step needs --w-off-course-late W (the weight to switch to)")
         if self.utd <= 0:
             raise ValueError(f"utd must be > 0, got {self.utd}")
         if self.num_envs < 1 or self.chunk_steps < 1:
@@ -199,10 +215,15 @@ class TrainConfig:
             raise ValueError("--warmup-driver builtin runs in the single-process loop only (use --workers 0)")
         if not 0.0 < self.lr_final <= 1.0:
             raise ValueError(f"lr_final must lie in (0, 1], got {self.lr_final}")
-        if self.lr_final < 1.0 and self.hours <= 0:
-            raise ValueError("--lr-final needs a wall-clock budget (--hours) to decay over")
-        if self.lr_decay_start < 0 or (self.lr_final < 1.0 and self.lr_decay_start >= self.hours):
-            raise ValueError(f"lr_decay_start must lie in [0, hours), got {self.lr_decay_start} (hours {self.hours})")
+        if self.lr_decay_start_step is not None:
+            self._check_step_lr_schedule()
+        else:
+            if self.lr_final < 1.0 and self.hours <= 0:
+                raise ValueError("--lr-final needs a wall-clock budget (--hours) to decay over, or --epochs "
+                                 "with --lr-decay-start-step N (a schedule in gradient steps)")
+            if self.lr_decay_start < 0 or (self.lr_final < 1.0 and self.lr_decay_start >= self.hours):
+                raise ValueError(f"lr_decay_start must lie in [0, hours), got {self.lr_decay_start} "
+                                 f"(hours {self.hours})")
         if not (self.device == "cpu" or self.device.startswith("cuda")):
             raise ValueError(f"device must be cpu, cuda or cuda:N, got {self.device!r}")
 
@@ -213,18 +234,43 @@ class TrainConfig:
             return self.grad_steps_per_epoch
         return 6000 if self.preset == "paper" else 1000
 
-    def lr_scale(self, elapsed_h: float) -> float:
-        """The learning-rate multiplier after `elapsed_h` hours of training (1 until --lr-decay-start,
-        then linear down to --lr-final at --hours)."""
-        if self.lr_final >= 1.0 or elapsed_h <= self.lr_decay_start:
+    def _check_step_lr_schedule(self) -> None:
+        if self.lr_decay_start != 0.0:
+            raise ValueError("give the start of the learning-rate decay in hours (--lr-decay-start) or in "
+                             "gradient steps (--lr-decay-start-step), not both")
+        if self.lr_final >= 1.0:
+            raise ValueError("--lr-decay-start-step starts a decay to --lr-final: give --lr-final F with 0 < F < 1")
+        end = self.epochs * self.epoch_steps
+        if end <= 0:
+            raise ValueError("--lr-decay-start-step decays to --lr-final at the end of --epochs: give --epochs E")
+        if not 0 <= self.lr_decay_start_step < end:
+            raise ValueError(f"lr_decay_start_step must lie in [0, epochs x grad steps per epoch = {end}), got "
+                             f"{self.lr_decay_start_step}")
+
+    def lr_scale(self, elapsed_h: float, grad_step: int = 0) -> float:
+        """The learning-rate multiplier after `elapsed_h` hours and `grad_step` gradient steps of training:
+        1 until the decay starts (--lr-decay-start hours, or --lr-decay-start-step), then linear down to
+        --lr-final at the end of the budget (--hours, or --epochs for a schedule in steps)."""
+        if self.lr_final >= 1.0:
             return 1.0
-        frac = min(1.0, (elapsed_h - self.lr_decay_start) / (self.hours - self.lr_decay_start))
+        if self.lr_decay_start_step is not None:
+            now, start, end = float(grad_step), float(self.lr_decay_start_step), float(self.epochs * self.epoch_steps)
+        else:
+            now, start, end = elapsed_h, self.lr_decay_start, self.hours
+        if now <= start:
+            return 1.0
+        frac = min(1.0, (now - start) / (end - start))
         return 1.0 + frac * (self.lr_final - 1.0)
 
-    def reward_at(self, elapsed_h: float):
-        """The collection's reward weights after `elapsed_h` hours of training (None: those of
-        `env_config`, unchanged)."""
-        if self.w_off_course_late is None or elapsed_h < self.w_off_course_late_from:
+    def reward_at(self, elapsed_h: float, grad_step: int = 0):
+        """The collection's reward weights after `elapsed_h` hours and `grad_step` gradient steps of
+        training (None: those of `env_config`, unchanged)."""
+        if self.w_off_course_late is None:
+            return None
+        if self.w_off_course_late_from_step is not None:
+            if grad_step < self.w_off_course_late_from_step:
+                return None
+        elif elapsed_h < self.w_off_course_late_from:
             return None
         from ..env.reward import RewardConfig
         return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall)

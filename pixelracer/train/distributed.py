@@ -271,7 +271,7 @@ class DistributedTrainer:
         self.grad_debt -= 1.0
         if self.first_grad_t is None:
             self.first_grad_t = time.perf_counter()
-        self.learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - self.start_wall) / 3600.0))
+        self.learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - self.start_wall) / 3600.0, st["grad_steps"]))
         m = self.learner.update(self.replay.sample(self.agent_cfg.batch_size))
         st["grad_steps"] += 1
         self.run_grad_steps += 1

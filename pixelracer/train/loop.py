@@ -199,13 +199,15 @@ def train(cfg: TrainConfig) -> dict:
     try:
         while not done():
             warm = state["env_steps"] < cfg.warmup_steps
-            late_reward = cfg.reward_at((time.perf_counter() - start_wall) / 3600.0)
+            late_reward = cfg.reward_at((time.perf_counter() - start_wall) / 3600.0, state["grad_steps"])
             if late_reward is not None and env.cfg.reward != late_reward:
                 env.set_reward(late_reward)
                 writer.scalar("collect/w_off_course", late_reward.w_off_course, state["grad_steps"])
                 if bar is not None:
-                    bar.write(f"from {cfg.w_off_course_late_from:g} h (grad step {state['grad_steps']}): off-course "
-                              f"weight {late_reward.w_off_course:g}")
+                    when = (f"from grad step {cfg.w_off_course_late_from_step}"
+                            if cfg.w_off_course_late_from_step is not None else f"from {cfg.w_off_course_late_from:g} h")
+                    bar.write(f"{when} (grad step {state['grad_steps']}): off-course weight "
+                              f"{late_reward.w_off_course:g}")
             chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
             if warm and demo_replay is not None:
@@ -221,7 +223,7 @@ def train(cfg: TrainConfig) -> dict:
             grad_debt += cfg.utd * chunk_transitions
             while grad_debt >= 1.0:
                 grad_debt -= 1.0
-                learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - start_wall) / 3600.0))
+                learner.set_lr_scale(cfg.lr_scale((time.perf_counter() - start_wall) / 3600.0, state["grad_steps"]))
                 m = learner.update(sample_batch(replay, demo_replay, agent_cfg.batch_size, cfg.demo_share))
                 state["grad_steps"] += 1
                 epoch_grad += 1

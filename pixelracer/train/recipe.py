@@ -35,7 +35,8 @@ def stage_configs(given: dict) -> tuple[TrainConfig, TrainConfig]:
         raise ValueError(f"--teacher-hours {teacher_h} leaves nothing of --hours {full.hours} for the student")
     teacher_dir, student_dir = os.path.join(full.out, "teacher"), os.path.join(full.out, "student")
     teacher_given = {k: v for k, v in given.items() if k not in STUDENT_ONLY and k != "resume"}
-    teacher_given.update(agent="privileged", out=teacher_dir, hours=teacher_h, lr_decay_start=0.0, lr_final=1.0)
+    teacher_given.update(agent="privileged", out=teacher_dir, hours=teacher_h, lr_decay_start=0.0, lr_final=1.0,
+                         lr_decay_start_step=None)
     student_given = {k: v for k, v in given.items() if k != "resume"}
     student_given.update(out=student_dir, hours=full.hours - teacher_h, teacher=os.path.join(teacher_dir, "last.pt"))
     if "lr_decay_start" in given:
