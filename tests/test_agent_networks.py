@@ -177,3 +177,16 @@ def test_averaged_actor_is_a_polyak_average_and_learning_rates_scale():
     plain = QRSAC(AgentConfig.from_preset("compact", "privileged", batch_size=8, actor_avg_tau=0.0), SHAPES, seed=0)
     assert plain.avg_actor is None and "avg_actor" not in plain.state_dict()
     assert all(torch.equal(a, b) for a, b in zip(plain.policy_weights(True).values(), plain.policy_weights().values()))
+
+
+def test_critic_hidden_widths_override_the_presets():
+    cfg = AgentConfig.from_preset("compact", "privileged", critic_hidden=[512, 512, 512])
+    assert cfg.critic_hidden == (512, 512, 512)                       # a saved config's list becomes a tuple
+    learner = QRSAC(cfg, SHAPES, seed=0)
+    assert learner.critic_widths() == (512, 512, 512)
+    assert QRSAC(AgentConfig.from_preset("compact", "privileged"), SHAPES, seed=0).critic_widths() == (256, 256)
+    z = learner.critics[0](_obs(4, ("proprio", "course")), torch.zeros(4, 2))
+    assert z.shape == (4, 32)
+    for bad in ((), (512, 0)):
+        with pytest.raises(ValueError, match="critic_hidden must be"):
+            AgentConfig.from_preset("compact", "privileged", critic_hidden=bad)

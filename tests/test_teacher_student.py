@@ -118,6 +118,10 @@ def test_critics_start_from_the_teachers():
     plain = QRSAC(AgentConfig.from_preset("compact", "vision"), SHAPES, seed=2)
     with pytest.raises(ValueError, match="layer-norm"):
         plain.init_critics_from(t.state_dict())
+    wide = QRSAC(AgentConfig.from_preset("compact", "vision", critic_layer_norm=True, critic_hidden=(512, 512)),
+                 SHAPES, seed=2)
+    with pytest.raises(ValueError, match="--critic-hidden"):
+        wide.init_critics_from(t.state_dict())
 
 
 def test_demo_share_mixes_batches():

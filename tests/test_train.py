@@ -188,3 +188,11 @@ def test_learning_rate_schedule_in_gradient_steps():
                        (dict(hours=2.0, lr_decay_start=1.0), "not both")]:
         with pytest.raises(ValueError, match=match):
             TrainConfig(**(base | bad))
+
+
+def test_critic_hidden_option_reaches_the_agent():
+    assert TrainConfig(critic_hidden="512,512,512").agent_config().critic_hidden == (512, 512, 512)
+    assert TrainConfig().agent_config().critic_hidden is None                # the preset's
+    for bad in ("512,x", "512,0", ""):
+        with pytest.raises(ValueError, match="critic_hidden"):
+            TrainConfig(critic_hidden=bad)

@@ -83,6 +83,8 @@ class AgentConfig:
                                        # at collection), actor loss + w * mean|Q| * mean((mu - a_ai)^2); 0: none
     ai_label_weight_final: float = 0.0  # ours: w falls linearly from ai_label_weight to this over ai_label_steps
     ai_label_steps: int = 0            # ours: gradient steps of that fall (0: w stays at ai_label_weight)
+    critic_hidden: tuple[int, ...] | None = None  # ours (issue 14): the critics' hidden layer widths instead of
+                                       # the preset's (compact: (256, 256)); None: the preset's
     actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
                                        # paper's) | mean (ours, issue 14: less pessimism where the critics
                                        # disagree, which is where the policy has rarely driven); the critics'
@@ -93,6 +95,11 @@ class AgentConfig:
         check_choice("preset", self.preset, PRESETS)
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
         check_choice("actor_q", self.actor_q, ACTOR_Q)
+        if self.critic_hidden is not None:
+            hidden = tuple(int(h) for h in self.critic_hidden)
+            if not hidden or any(h < 1 for h in hidden):
+                raise ValueError(f"critic_hidden must be one or more layer widths >= 1, got {self.critic_hidden}")
+            object.__setattr__(self, "critic_hidden", hidden)   # a list from a saved config becomes a tuple
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if not 0.0 < self.gamma <= 1.0:

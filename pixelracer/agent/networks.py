@@ -176,14 +176,15 @@ class Actor(nn.Module):
 
 
 class QuantileCritic(nn.Module):
-    """(obs, action) -> (B, n_quantiles) return quantiles."""
+    """(obs, action) -> (B, n_quantiles) return quantiles (hidden: layer widths instead of the preset's)."""
 
     def __init__(self, variant: str, preset: str, obs_shapes, proprio_names=None, n_quantiles: int = 32,
-                 value_scale: float = 1.0, layer_norm: bool = False):
+                 value_scale: float = 1.0, layer_norm: bool = False, hidden: tuple[int, ...] | None = None):
         super().__init__()
         sizes = get_sizes(preset)
         self.inputs = _Inputs(CRITIC_KEYS[variant], obs_shapes, proprio_names, sizes)
-        self.head = mlp([self.inputs.width + ACTION_DIM, *sizes.critic_hidden], n_quantiles, layer_norm=layer_norm)
+        widths = tuple(hidden) if hidden is not None else sizes.critic_hidden
+        self.head = mlp([self.inputs.width + ACTION_DIM, *widths], n_quantiles, layer_norm=layer_norm)
         self.value_scale = float(value_scale)
 
     def forward(self, obs: dict[str, torch.Tensor], action: torch.Tensor) -> torch.Tensor:

@@ -121,7 +121,8 @@ class QRSAC:
         self.keys = needed_keys(cfg.variant)
         self.actor = build_actor(cfg, self.obs_shapes, self.proprio_names).to(self.device)
         self.critics = nn.ModuleList([QuantileCritic(cfg.variant, cfg.preset, self.obs_shapes, self.proprio_names,
-                                                     cfg.n_quantiles, cfg.value_scale, cfg.critic_layer_norm)
+                                                     cfg.n_quantiles, cfg.value_scale, cfg.critic_layer_norm,
+                                                     cfg.critic_hidden)
                                       for _ in range(2)]).to(self.device)
         self.target_critics = copy.deepcopy(self.critics)
         for p in self.target_critics.parameters():
@@ -159,10 +160,14 @@ class QRSAC:
             self.critics.load_state_dict(learner_state["critics"])
             self.target_critics.load_state_dict(learner_state["target_critics"])
         except RuntimeError as exc:
-            raise ValueError("the teacher's critics do not fit this agent's (same preset, quantiles and "
-                             f"--critic-layer-norm needed): {exc}") from None
+            raise ValueError("the teacher's critics do not fit this agent's (same preset, quantiles, "
+                             f"--critic-hidden and --critic-layer-norm needed): {exc}") from None
 
     # ---- sizes ----
+    def critic_widths(self) -> tuple[int, ...]:
+        """The critics' hidden layer widths."""
+        return tuple(m.out_features for m in self.critics[0].head if isinstance(m, nn.Linear))[:-1]
+
     def parameter_counts(self) -> dict[str, int]:
         return {"actor": count_parameters(self.actor), "critic": count_parameters(self.critics[0]),
                 "total_trained": count_parameters(self.actor) + count_parameters(self.critics)}

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from ..commands.options import positive_float
+from ..commands.options import layer_widths, positive_float
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,6 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="torch threads (0: compact measured with 1 and with all cores, the faster one reported)")
     p.add_argument("--presets", default="compact,paper", help="comma-separated presets (default compact,paper)")
     p.add_argument("--no-cuda", action="store_true", help="skip the CUDA figures even if a GPU is present")
+    p.add_argument("--critic-hidden", type=layer_widths, default=None,
+                   help="the critics' hidden layer widths, e.g. 512,512,512 (default: the preset's)")
 
 
 def _batch(rng, batch: int, shapes: dict) -> dict:
@@ -34,10 +36,11 @@ def _batch(rng, batch: int, shapes: dict) -> dict:
             "returns": rng.normal(size=batch).astype(np.float32), "discount": np.full(batch, 0.93, np.float32)}
 
 
-def measure(preset: str, agent: str, device: str, seconds: float, max_steps: int | None, warmup: int = 2) -> dict:
+def measure(preset: str, agent: str, device: str, seconds: float, max_steps: int | None, warmup: int = 2,
+            critic_hidden: tuple[int, ...] | None = None) -> dict:
     import torch
     from ..agent import QRSAC, AgentConfig
-    cfg = AgentConfig.from_preset(preset, agent)
+    cfg = AgentConfig.from_preset(preset, agent, critic_hidden=critic_hidden)
     shapes = {"image": (64, 64, 3), "proprio": (17,), "course": (531,)}
     learner = QRSAC(cfg, shapes, device=device, seed=0)
     batch = _batch(np.random.default_rng(0), cfg.batch_size, shapes)
@@ -57,7 +60,7 @@ def measure(preset: str, agent: str, device: str, seconds: float, max_steps: int
     # steps per CPU-second of this process: on a shared or loaded machine the wall-clock rate falls with
     # the load, this one much less (with one thread it is the rate the step would have on an idle core)
     return {"grad_steps_per_s": round(steps / dt, 2), "grad_steps_per_cpu_s": round(steps / max(cpu, 1e-9), 2),
-            "batch": cfg.batch_size, "agent": agent,
+            "batch": cfg.batch_size, "agent": agent, "critic_hidden": list(learner.critic_widths()),
             "device": device, "steps_timed": steps, "parameters": learner.parameter_counts()}
 
 
@@ -72,17 +75,20 @@ def run(args: argparse.Namespace) -> dict:
     if "compact" in presets:
         for t in candidates:
             torch.set_num_threads(t)
-            by_threads[t] = measure("compact", args.agent, "cpu", args.seconds, None, warmup=3)
+            by_threads[t] = measure("compact", args.agent, "cpu", args.seconds, None, warmup=3,
+                                     critic_hidden=args.critic_hidden)
         best_threads = max(by_threads, key=lambda t: by_threads[t]["grad_steps_per_s"])
         out["compact"] = dict(by_threads[best_threads], torch_threads=best_threads)
         if len(by_threads) > 1:
             out["compact"]["by_threads"] = {str(t): r["grad_steps_per_s"] for t, r in by_threads.items()}
     torch.set_num_threads(best_threads)
     if "paper" in presets:
-        out["paper"] = dict(measure("paper", args.agent, "cpu", args.seconds, args.paper_steps, warmup=1),
+        out["paper"] = dict(measure("paper", args.agent, "cpu", args.seconds, args.paper_steps, warmup=1,
+                                    critic_hidden=args.critic_hidden),
                             torch_threads=best_threads)
     if torch.cuda.is_available() and not args.no_cuda:
-        out["cuda"] = {p: measure(p, args.agent, "cuda", args.seconds, None, warmup=5) for p in presets}
+        out["cuda"] = {p: measure(p, args.agent, "cuda", args.seconds, None, warmup=5,
+                                   critic_hidden=args.critic_hidden) for p in presets}
     out["cpu_cores"] = cores
     out["torch"] = torch.__version__
     out["load_average"] = [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else None

@@ -29,3 +29,14 @@ def positive_float(text: str) -> float:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
     return value
+
+
+def layer_widths(text: str) -> tuple[int, ...]:
+    """Comma-separated layer widths, each an integer >= 1 (e.g. `512,512,512`)."""
+    try:
+        widths = tuple(int(w) for w in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be comma-separated integers such as 512,512,512, got {text!r}") from None
+    if not widths or any(w < 1 for w in widths):
+        raise argparse.ArgumentTypeError(f"every layer width must be >= 1, got {text!r}")
+    return widths

@@ -70,6 +70,9 @@ class TrainConfig:
     std_min: float | None = _f(None, "lower bound of the policy's scale (default: the preset's)")
     actor_avg_tau: float | None = _f(None, "rate of the averaged actor that evaluations drive, 0: evaluate the "
                                            "current actor (default: the preset's, 0 paper / 0.001 compact)")
+    critic_hidden: str | None = _f(None, "the critics' hidden layer widths, comma-separated, e.g. 512,512,512 "
+                                         "(default: the preset's, 256,256 compact; a student's must match its "
+                                         "teacher's)")
     critic_layer_norm: bool | None = _f(None, "LayerNorm in the critics' hidden layers (default: off; a student's "
                                               "must match its teacher's)")
     distil_weight: float | None = _f(None, "weight of the distillation of --teacher's actions into the actor, in units "
@@ -201,6 +204,7 @@ class TrainConfig:
         if self.line_start_share is not None and not 0.0 <= self.line_start_share <= 1.0:
             raise ValueError(f"line_start_share (--line-start-share) must lie in [0, 1], got {self.line_start_share}")
         self.env_option_dict()        # a malformed --env-options is an error before anything runs
+        self.critic_widths()          # and so is a malformed --critic-hidden
         if self.teacher and self.workers > 0:
             raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
         if self.teacher and self.agent == "privileged":
@@ -279,11 +283,21 @@ class TrainConfig:
     def uses_image(self) -> bool:
         return self.agent != "privileged" if self.image is None else bool(self.image)
 
+    def critic_widths(self) -> tuple[int, ...] | None:
+        """--critic-hidden as layer widths (None: the preset's)."""
+        if self.critic_hidden is None:
+            return None
+        from ..commands.options import layer_widths
+        try:
+            return layer_widths(str(self.critic_hidden))
+        except argparse.ArgumentTypeError as exc:
+            raise ValueError(f"critic_hidden (--critic-hidden) {exc}") from None
+
     def agent_config(self) -> AgentConfig:
         return AgentConfig.from_preset(self.preset, self.agent, distribution=self.distribution,
                                        batch_size=self.batch_size, actor_lr=self.actor_lr, critic_lr=self.critic_lr,
                                        std_min=self.std_min, actor_avg_tau=self.actor_avg_tau,
-                                       critic_layer_norm=self.critic_layer_norm,
+                                       critic_layer_norm=self.critic_layer_norm, critic_hidden=self.critic_widths(),
                                        distil_weight=self.distil_weight if self.teacher else None,
                                        distil_weight_final=self.distil_weight_final,
                                        distil_anneal_steps=self.distil_anneal_steps,
