@@ -55,26 +55,24 @@ def test_reward_at_can_switch_at_a_gradient_step():
             TrainConfig(**opts)
 
 
-def test_the_loop_switches_the_collection_weight(tmp_path):
+def _weight_switches(tmp_path, **schedule) -> list:
+    """A one-epoch oval run with --w-off-course-late 30 and `schedule`; its TensorBoard switch events."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     out = str(tmp_path / "run")
-    cfg = TrainConfig(**OVAL, agent="privileged", hours=1.0, epochs=1, grad_steps_per_epoch=10, warmup_steps=200,
-                      num_envs=2, batch_size=16, eval_laps=0, threads=1, replay_capacity=5_000, progress=False,
-                      w_off_course_late=30.0, w_off_course_late_from=0.0, out=out)
+    cfg = TrainConfig(**OVAL, agent="privileged", epochs=1, warmup_steps=200, num_envs=2, batch_size=16,
+                      eval_laps=0, threads=1, replay_capacity=5_000, progress=False, w_off_course_late=30.0,
+                      out=out, **schedule)
     train(cfg)
     acc = EventAccumulator(os.path.join(out, "tb"))
     acc.Reload()
-    assert [e.value for e in acc.Scalars("collect/w_off_course")] == [30.0]      # switched once, at the start
+    return acc.Scalars("collect/w_off_course")
+
+
+def test_the_loop_switches_the_collection_weight(tmp_path):
+    switches = _weight_switches(tmp_path, hours=1.0, grad_steps_per_epoch=10, w_off_course_late_from=0.0)
+    assert [e.value for e in switches] == [30.0]                                  # switched once, at the start
 
 
 def test_the_loop_switches_at_the_given_gradient_step(tmp_path):
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    out = str(tmp_path / "run")
-    cfg = TrainConfig(**OVAL, agent="privileged", epochs=1, grad_steps_per_epoch=12, warmup_steps=200, utd=0.25,
-                      num_envs=2, batch_size=16, eval_laps=0, threads=1, replay_capacity=5_000, progress=False,
-                      w_off_course_late=30.0, w_off_course_late_from_step=6, out=out)
-    train(cfg)
-    acc = EventAccumulator(os.path.join(out, "tb"))
-    acc.Reload()
-    (switch,) = acc.Scalars("collect/w_off_course")
+    (switch,) = _weight_switches(tmp_path, grad_steps_per_epoch=12, utd=0.25, w_off_course_late_from_step=6)
     assert switch.value == 30.0 and 6 <= switch.step < 12     # at the first chunk from step 6 (4 steps a chunk)
