@@ -1,4 +1,5 @@
 """Extra AR(1) pedal noise on collected actions (AgentConfig.pedal_noise, `--pedal-noise`)."""
+import os
 import numpy as np
 import pytest
 
@@ -47,3 +48,37 @@ def test_pedal_noise_options_are_checked():
     cfg = TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2, pedal_noise_rho=0.8).agent_config()
     assert (cfg.pedal_noise, cfg.pedal_noise_rho) == (0.2, 0.8)
     assert TrainConfig(**OVAL, agent="privileged").agent_config().pedal_noise == 0.0
+
+
+def test_set_pedal_noise_stops_the_noise_from_the_next_step():
+    env = RacingVectorEnv(4, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
+    cfg = AgentConfig.from_preset("compact", "privileged", pedal_noise=0.3, pedal_noise_rho=0.9)
+    collector = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=3)
+    assert np.abs(collector.collect(5).action[:, :, 1] - 0.2).max() > 0.05
+    collector.set_pedal_noise(0.0)
+    assert np.array_equal(collector.collect(5).action[:, :, 1], np.full((5, 4), 0.2, np.float32))
+    with pytest.raises(ValueError, match="pedal noise std"):
+        collector.set_pedal_noise(-1.0)
+
+
+def test_pedal_noise_until_step_is_checked_and_scheduled():
+    with pytest.raises(ValueError, match="needs --pedal-noise"):
+        TrainConfig(**OVAL, agent="privileged", pedal_noise_until_step=10)
+    with pytest.raises(ValueError, match=">= 0"):
+        TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2, pedal_noise_until_step=-1)
+    cfg = TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2, pedal_noise_until_step=10)
+    assert [cfg.pedal_noise_at(s) for s in (0, 9, 10, 50)] == [None, None, 0.0, 0.0]
+    assert TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2).pedal_noise_at(10**6) is None
+
+
+def test_the_loop_stops_the_pedal_noise_at_the_given_gradient_step(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from pixelracer.train.loop import train
+    out = str(tmp_path / "run")
+    train(TrainConfig(**OVAL, agent="privileged", epochs=1, warmup_steps=200, num_envs=2, batch_size=16,
+                      grad_steps_per_epoch=12, utd=0.25, eval_laps=0, threads=1, replay_capacity=5_000,
+                      progress=False, pedal_noise=0.2, pedal_noise_until_step=6, out=out))
+    acc = EventAccumulator(os.path.join(out, "tb"))
+    acc.Reload()
+    (switch,) = acc.Scalars("collect/pedal_noise")
+    assert switch.value == 0.0 and 6 <= switch.step < 12      # at the first chunk from step 6 (4 steps a chunk)

@@ -58,6 +58,15 @@ class Collector:
     def set_weights(self, weights) -> None:
         self.policy.load_weights(weights)
 
+    def set_pedal_noise(self, std: float) -> None:
+        """From the next step on, the extra pedal noise has std `std` (0: none); its AR(1) state and random
+        stream carry on, so the other draws stay the same."""
+        if not (math.isfinite(std) and std >= 0.0):
+            raise ValueError(f"pedal noise std must be finite and >= 0, got {std}")
+        if std > 0 and self._zp is None and self.obs is not None:
+            self._zp = self._pedal_rng.standard_normal(self.n)
+        self.pedal_noise = float(std)
+
     def _reset(self) -> None:
         obs, self.infos = self.env.reset(seed=self._seed)
         self.obs = {k: obs[k] for k in self.keys}

@@ -92,6 +92,9 @@ class TrainConfig:
     pedal_noise: float | None = _f(None, "std of an extra AR(1) Gaussian noise on the pedal of collected actions "
                                          "(sustained throttle/brake deviations; default 0: none)")
     pedal_noise_rho: float | None = _f(None, "its step-to-step correlation (default 0.9)")
+    pedal_noise_until_step: int | None = _f(None, "the gradient step from which the collection adds no more pedal "
+                                                  "noise (transitions already in the replay keep theirs; default: "
+                                                  "none, the noise throughout)")
     actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
                                    "the default) or mean (less pessimism where the critics disagree)",
                              choices=ACTOR_Q)
@@ -180,6 +183,13 @@ class TrainConfig:
                 raise ValueError("--w-off-course-late runs in the single-process loop only (use --workers 0)")
         elif self.w_off_course_late_from_step is not None:
             raise ValueError("--w-off-course-late-from-step needs --w-off-course-late W (the weight to switch to)")
+        if self.pedal_noise_until_step is not None:
+            if not self.pedal_noise:
+                raise ValueError("--pedal-noise-until-step needs --pedal-noise STD > 0 (the noise to stop)")
+            if self.pedal_noise_until_step < 0:
+                raise ValueError(f"pedal_noise_until_step must be a gradient step >= 0, got {self.pedal_noise_until_step}")
+            if self.workers > 0:
+                raise ValueError("--pedal-noise-until-step runs in the single-process loop only (use --workers 0)")
         if self.utd <= 0:
             raise ValueError(f"utd must be > 0, got {self.utd}")
         if self.num_envs < 1 or self.chunk_steps < 1:
@@ -278,6 +288,12 @@ class TrainConfig:
             return None
         from ..env.reward import RewardConfig
         return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall)
+
+    def pedal_noise_at(self, grad_step: int) -> float | None:
+        """The collection's pedal-noise std after `grad_step` gradient steps (None: the agent's, unchanged)."""
+        if self.pedal_noise_until_step is None or grad_step < self.pedal_noise_until_step:
+            return None
+        return 0.0
 
     @property
     def uses_image(self) -> bool:

@@ -208,6 +208,13 @@ def train(cfg: TrainConfig) -> dict:
                             if cfg.w_off_course_late_from_step is not None else f"from {cfg.w_off_course_late_from:g} h")
                     bar.write(f"{when} (grad step {state['grad_steps']}): off-course weight "
                               f"{late_reward.w_off_course:g}")
+            pedal_noise = cfg.pedal_noise_at(state["grad_steps"])
+            if pedal_noise is not None and collector.pedal_noise != pedal_noise:
+                collector.set_pedal_noise(pedal_noise)
+                writer.scalar("collect/pedal_noise", pedal_noise, state["grad_steps"])
+                if bar is not None:
+                    bar.write(f"from grad step {cfg.pedal_noise_until_step} (grad step {state['grad_steps']}): "
+                              f"pedal noise {pedal_noise:g}")
             chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
             if warm and demo_replay is not None:
