@@ -141,6 +141,14 @@ class TrainConfig:
     image: bool | None = _f(None, "observe images (default: only when the agent needs them)")
     out: str = _f("runs/run", "run folder (config.json, last.pt, TensorBoard logs)")
     resume: bool = _f(False, "continue the run in --out from its last.pt")
+    snapshot_steps: str | None = _f(None, "gradient steps, comma-separated (e.g. 40000,50000): at the end of the "
+                                          "epoch that reaches each, keep a copy of the run to branch from in "
+                                          "OUT/snapshots/step_N/ (checkpoint, replay, history; about the replay's "
+                                          "--replay-gb on disk each; --branch-from)")
+    branch_from: str | None = _f(None, "start from a snapshot folder of another run (its OUT/snapshots/step_N): "
+                                       "its learner, counters, history and replay, then this command's options; "
+                                       "--out must be new. Two branches of one snapshot stay identical step for "
+                                       "step until their options differ")
     log_every: int = _f(100, "gradient steps between TensorBoard points")
     progress: bool = _f(True, "show a progress bar")
     # distributed training on Ray (docs/distributed.md)
@@ -183,6 +191,12 @@ class TrainConfig:
                 raise ValueError("--w-off-course-late runs in the single-process loop only (use --workers 0)")
         elif self.w_off_course_late_from_step is not None:
             raise ValueError("--w-off-course-late-from-step needs --w-off-course-late W (the weight to switch to)")
+        self.snapshot_step_list()                           # checks --snapshot-steps
+        if (self.snapshot_steps or self.branch_from) and self.workers > 0:
+            raise ValueError("--snapshot-steps and --branch-from run in the single-process loop only (use --workers 0)")
+        if self.branch_from and self.resume:
+            raise ValueError("--branch-from starts a new run folder from a snapshot; --resume continues --out: "
+                             "give one of them")
         if self.pedal_noise_until_step is not None:
             if not self.pedal_noise:
                 raise ValueError("--pedal-noise-until-step needs --pedal-noise STD > 0 (the noise to stop)")
@@ -288,6 +302,19 @@ class TrainConfig:
             return None
         from ..env.reward import RewardConfig
         return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall)
+
+    def snapshot_step_list(self) -> list[int]:
+        """--snapshot-steps as sorted gradient steps (empty: none)."""
+        if not self.snapshot_steps:
+            return []
+        try:
+            steps = sorted({int(x) for x in str(self.snapshot_steps).split(",") if x.strip()})
+        except ValueError:
+            raise ValueError(f"snapshot_steps (--snapshot-steps) must be gradient steps separated by commas, "
+                             f"e.g. 40000,50000; got {self.snapshot_steps!r}") from None
+        if not steps or steps[0] < 1:
+            raise ValueError(f"snapshot_steps (--snapshot-steps) must be gradient steps >= 1, got {self.snapshot_steps!r}")
+        return steps
 
     def pedal_noise_at(self, grad_step: int) -> float | None:
         """The collection's pedal-noise std after `grad_step` gradient steps (None: the agent's, unchanged)."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import sys
 import time
@@ -93,14 +94,50 @@ def prepare_run_folder(cfg: TrainConfig) -> str:
     checked (just before config.json is written), so a rejected run leaves nothing behind."""
     out = cfg.out
     last = os.path.join(out, "last.pt")
+    if cfg.branch_from:
+        check_snapshot(cfg.branch_from)
     if cfg.resume:
         if not os.path.isfile(last):
             raise FileNotFoundError(f"--resume: no checkpoint {last!r} to resume from")
     elif os.path.exists(out) and not os.path.isdir(out):
         raise FileExistsError(f"--out {out!r} is a file, not a run folder; choose another --out")
     elif os.path.exists(out) and os.listdir(out):
-        raise FileExistsError(f"run folder {out!r} exists; pass --resume to continue it or choose another --out")
+        hint = "choose a new --out for the branch" if cfg.branch_from else "pass --resume to continue it or choose another --out"
+        raise FileExistsError(f"run folder {out!r} exists; {hint}")
     return last
+
+
+SNAPSHOT_FILES = ("last.pt", "replay.npz")          # what a snapshot needs; best.pt, demo_replay.npz if the run had them
+
+
+def check_snapshot(folder: str) -> None:
+    """A clear error unless `folder` is a snapshot (OUT/snapshots/step_N of a run with --snapshot-steps)."""
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"--branch-from {folder!r}: no such folder (a snapshot is a run's "
+                                "OUT/snapshots/step_N, written with --snapshot-steps)")
+    missing = [f for f in SNAPSHOT_FILES if not os.path.isfile(os.path.join(folder, f))]
+    if missing:
+        raise FileNotFoundError(f"--branch-from {folder!r} is not a snapshot: {', '.join(missing)} missing "
+                                "(a snapshot is a run's OUT/snapshots/step_N, written with --snapshot-steps)")
+
+
+def write_snapshot(out: str, grad_steps: int, payload: dict, replay, state: dict, resolved: dict) -> str:
+    """OUT/snapshots/step_<grad_steps>/: the checkpoint, the replay, best.pt and the demonstrations if
+    there are any, the history and the config; written into a temporary folder, then renamed."""
+    final = os.path.join(out, "snapshots", f"step_{grad_steps}")
+    tmp = final + ".tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(tmp)
+    atomic_torch_save(payload, os.path.join(tmp, "last.pt"))
+    replay.save(os.path.join(tmp, "replay.npz"))
+    for name in ("best.pt", "demo_replay.npz"):
+        if os.path.isfile(os.path.join(out, name)):
+            shutil.copyfile(os.path.join(out, name), os.path.join(tmp, name))
+    atomic_json(state, os.path.join(tmp, "history.json"))
+    atomic_json(resolved, os.path.join(tmp, "config.json"))
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(tmp, final)
+    return final
 
 
 def train(cfg: TrainConfig) -> dict:
@@ -133,26 +170,33 @@ def train(cfg: TrainConfig) -> dict:
     policy = Policy(agent_cfg, obs_shapes, proprio_names, "cpu", seed=cfg.seed + 1)
     collector = Collector(env, policy, keys, seed=cfg.seed, labeller=ai_labeller(env) if AI_ACTION_KEY in specs else None)
     state = {"env_steps": 0, "grad_steps": 0, "epoch": 0, "wall_s": 0.0, "history": []}
+    continuing = cfg.resume or bool(cfg.branch_from)           # from a checkpoint: this run's or a snapshot's
+    source = cfg.branch_from or cfg.out
     teacher = load_teacher(cfg.teacher, env_cfg, obs_shapes) if cfg.teacher else None
     if teacher is not None:
         learner.set_teacher(teacher["actor"])
-        if not cfg.resume:
+        if not continuing:
             learner.init_critics_from(teacher["learner"])
     demo_replay = make_demo_replay(cfg, specs, agent_cfg) if cfg.demo_share > 0 else None
     demo_path = os.path.join(cfg.out, "demo_replay.npz")
     replay_restored = False
-    if cfg.resume:
-        ck = load_checkpoint(last_path, map_location=cfg.device)
+    if continuing:
+        ck = load_checkpoint(os.path.join(source, "last.pt"), map_location=cfg.device)
         learner.load_state_dict(ck["learner"])
         state.update(ck["train_state"])
-        rp = os.path.join(cfg.out, "replay.npz")
+        rp = os.path.join(source, "replay.npz")
         if os.path.isfile(rp):
-            replay.load(rp)
+            try:
+                replay.load(rp)
+            except ValueError as exc:
+                raise ValueError(f"{rp}: {exc}; give the same --num-envs and --replay-gb (or --replay-capacity) "
+                                 "as the run that saved it") from None
             replay_restored = True
-        if demo_replay is not None and os.path.isfile(demo_path):
-            demo_replay.load(demo_path)
+        source_demo = os.path.join(source, "demo_replay.npz")
+        if demo_replay is not None and os.path.isfile(source_demo):
+            demo_replay.load(source_demo)
     min_replay = learning_starts(agent_cfg.batch_size, replay.capacity, cfg.warmup_steps,
-                                 cfg.resume and not replay_restored)
+                                 continuing and not replay_restored)
     collector.set_weights(learner.policy_weights())
     demo = None
     if cfg.warmup_driver == "builtin" and state["env_steps"] < cfg.warmup_steps:
@@ -165,14 +209,21 @@ def train(cfg: TrainConfig) -> dict:
     resolved["replay"] = {"capacity": replay.capacity, "gb": replay.nbytes() / 1e9, "streams": replay.S}
     resolved["parameters"] = learner.parameter_counts()
     os.makedirs(cfg.out, exist_ok=True)             # only now: everything above has been checked
+    if cfg.branch_from:
+        for name in ("best.pt", "demo_replay.npz"):   # the branch keeps the snapshot's best epoch so far
+            if os.path.isfile(os.path.join(cfg.branch_from, name)):
+                shutil.copyfile(os.path.join(cfg.branch_from, name), os.path.join(cfg.out, name))
+        resolved["branched_from"] = {"snapshot": os.path.abspath(cfg.branch_from), "grad_steps": state["grad_steps"]}
     atomic_json(resolved, os.path.join(cfg.out, "config.json"))
     writer = _Writer(os.path.join(cfg.out, "tb"))
 
+    def payload(reason: str) -> dict:
+        return {"learner": learner.state_dict(), "train_state": state, "config": resolved,
+                "agent_config": agent_cfg.to_dict(), "obs_shapes": obs_shapes, "proprio_names": proprio_names,
+                "env_config": env_cfg.to_dict(), "reason": reason}
+
     def checkpoint(reason: str) -> None:
-        payload = {"learner": learner.state_dict(), "train_state": state, "config": resolved,
-                   "agent_config": agent_cfg.to_dict(), "obs_shapes": obs_shapes, "proprio_names": proprio_names,
-                   "env_config": env_cfg.to_dict(), "reason": reason}
-        atomic_torch_save(payload, last_path)
+        atomic_torch_save(payload(reason), last_path)
         if reason == "best":
             atomic_torch_save(payload, os.path.join(cfg.out, "best.pt"))
         if cfg.save_replay:
@@ -180,6 +231,7 @@ def train(cfg: TrainConfig) -> dict:
         atomic_json({k: v for k, v in state.items()}, os.path.join(cfg.out, "history.json"))
 
     budget_s = cfg.hours * 3600.0 if cfg.hours > 0 else None
+    snapshot_steps = cfg.snapshot_step_list()
     start_wall = time.perf_counter() - state["wall_s"]
     bar = _progress(budget_s, cfg.progress)
     chunk_transitions = cfg.num_envs * cfg.chunk_steps
@@ -260,6 +312,12 @@ def train(cfg: TrainConfig) -> dict:
                 entry = end_of_epoch(cfg, env_cfg, learner, state, writer)
                 state["history"].append(entry)
                 checkpoint("best" if is_new_best(state, entry) else "epoch")
+                due = [n for n in snapshot_steps if n <= state["grad_steps"] and n not in state.setdefault("snapshots", [])]
+                if due:
+                    state["snapshots"].extend(due)
+                    where = write_snapshot(cfg.out, state["grad_steps"], payload("snapshot"), replay, state, resolved)
+                    if bar is not None:
+                        bar.write(f"snapshot at grad step {state['grad_steps']}: {where} (--branch-from it)")
                 if bar is not None:
                     bar.write(_epoch_line(entry))
     except KeyboardInterrupt:
