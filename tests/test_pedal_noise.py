@@ -82,3 +82,15 @@ def test_the_loop_stops_the_pedal_noise_at_the_given_gradient_step(tmp_path):
     acc.Reload()
     (switch,) = acc.Scalars("collect/pedal_noise")
     assert switch.value == 0.0 and 6 <= switch.step < 12      # at the first chunk from step 6 (4 steps a chunk)
+
+
+def test_pedal_noise_share_noises_only_the_first_cars():
+    env = RacingVectorEnv(4, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
+    cfg = AgentConfig.from_preset("compact", "privileged", pedal_noise=0.3, pedal_noise_share=0.5)
+    pedal = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=3).collect(20).action[:, :, 1]
+    assert np.abs(pedal[:, :2] - 0.2).max() > 0.05                              # cars 0 and 1: noised
+    assert np.array_equal(pedal[:, 2:], np.full((20, 2), 0.2, np.float32))     # cars 2 and 3: not
+    with pytest.raises(ValueError, match="pedal_noise_share"):
+        AgentConfig(pedal_noise_share=0.0)
+    assert TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2,
+                       pedal_noise_share=0.25).agent_config().pedal_noise_share == 0.25

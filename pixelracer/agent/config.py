@@ -62,6 +62,8 @@ class AgentConfig:
                                        # throttle and brake deviations, whose value a critic can see where the
                                        # policy's own per-step noise averages out within a step or two (0: none)
     pedal_noise_rho: float = 0.9       # ours: its step-to-step correlation (0.9: about a second at 10 Hz)
+    pedal_noise_share: float = 1.0     # ours: the share of each collector's cars whose pedal gets that noise (the
+                                       # first round(share x cars)); the others' n-step returns stay free of it
     pre_tanh_reg: float = 0.0          # ours: actor loss + pre_tanh_reg * mean(raw^2) over the actor's 4 outputs
                                        # before their tanh (SAC's reference code: 1e-3 on mean and log-std);
                                        # keeps Adam from driving them into saturation (docs/agent.md)
@@ -114,6 +116,8 @@ class AgentConfig:
             raise ValueError(f"noise_rho must lie in [0, 1), got {self.noise_rho}")
         if not (math.isfinite(self.pedal_noise) and self.pedal_noise >= 0.0):
             raise ValueError(f"pedal_noise must be a finite std >= 0, got {self.pedal_noise}")
+        if not 0.0 < self.pedal_noise_share <= 1.0:
+            raise ValueError(f"pedal_noise_share must lie in (0, 1], got {self.pedal_noise_share}")
         if not 0.0 <= self.pedal_noise_rho < 1.0:
             raise ValueError(f"pedal_noise_rho must lie in [0, 1), got {self.pedal_noise_rho}")
         if not 0.0 <= self.actor_avg_tau <= 1.0:

@@ -42,6 +42,8 @@ class Collector:
         agent_cfg = getattr(policy, "cfg", None)
         self.pedal_noise = float(getattr(agent_cfg, "pedal_noise", 0.0))
         self.pedal_noise_rho = float(getattr(agent_cfg, "pedal_noise_rho", 0.0))
+        share = float(getattr(agent_cfg, "pedal_noise_share", 1.0))
+        self._pedal_cars = (np.arange(env.num_envs) < round(share * env.num_envs)).astype(np.float32)
         self._pedal_rng = np.random.default_rng(None if seed is None else [int(seed), 7919])
         self._zp = None
         self.n = env.num_envs
@@ -92,7 +94,7 @@ class Collector:
         rho = self.pedal_noise_rho
         self._zp = rho * self._zp + math.sqrt(1.0 - rho * rho) * self._pedal_rng.standard_normal(self.n)
         a = np.array(a, dtype=np.float32, copy=True)
-        a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp, -1.0, 1.0)
+        a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp * self._pedal_cars, -1.0, 1.0)
         return a
 
     def collect(self, steps: int, random_actions: bool = False, demo=None) -> TransitionChunk:

@@ -92,6 +92,8 @@ class TrainConfig:
     pedal_noise: float | None = _f(None, "std of an extra AR(1) Gaussian noise on the pedal of collected actions "
                                          "(sustained throttle/brake deviations; default 0: none)")
     pedal_noise_rho: float | None = _f(None, "its step-to-step correlation (default 0.9)")
+    pedal_noise_share: float | None = _f(None, "the share of the cars whose pedal gets that noise (default 1: all); "
+                                               "the others' n-step returns stay free of it")
     pedal_noise_until_step: int | None = _f(None, "the gradient step from which the collection adds no more pedal "
                                                   "noise (transitions already in the replay keep theirs; default: "
                                                   "none, the noise throughout)")
@@ -348,7 +350,8 @@ class TrainConfig:
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps, actor_q=self.actor_q,
-                                       pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho)
+                                       pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
+                                       pedal_noise_share=self.pedal_noise_share)
 
     def env_config(self):
         from ..env import EnvConfig
