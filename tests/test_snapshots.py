@@ -30,17 +30,21 @@ def _actor_weights(path: str) -> dict:
     return {k: v for k, v in ck["learner"]["actor"].items()}
 
 
-def test_two_branches_of_a_snapshot_are_identical_and_continue_its_history(tmp_path):
+def test_two_branches_of_a_snapshot_are_identical_and_continue_its_history(tmp_path, monkeypatch):
+    from pixelracer.train import loop
+    monkeypatch.setattr(loop, "is_new_best", lambda state, entry: entry["epoch"] == 1)   # best.pt at epoch 1
     run = str(tmp_path / "run")
     train(TrainConfig(**TINY, epochs=2, snapshot_steps="10", out=run))
+    assert torch.load(os.path.join(run, "best.pt"), weights_only=False)["train_state"]["epoch"] == 1
     snap = os.path.join(run, "snapshots", "step_10")
-    assert sorted(os.listdir(snap)) == ["config.json", "history.json", "last.pt", "replay.npz"]
+    assert sorted(os.listdir(snap)) == ["best.pt", "config.json", "history.json", "last.pt", "replay.npz"]
     assert [e["grad_steps"] for e in json.load(open(os.path.join(snap, "history.json")))["history"]] == [10]
 
     branches = [str(tmp_path / f"branch{i}") for i in range(2)]
     for out in branches:
         summary = train(TrainConfig(**TINY, epochs=3, branch_from=snap, out=out))
         assert summary["grad_steps"] == 30 and summary["epochs"] == 3
+    assert os.path.isfile(os.path.join(branches[0], "best.pt"))              # the snapshot's best epoch, kept
     history = json.load(open(os.path.join(branches[0], "history.json")))["history"]
     assert [e["grad_steps"] for e in history] == [10, 20, 30]
     assert json.load(open(os.path.join(branches[0], "config.json")))["branched_from"]["grad_steps"] == 10

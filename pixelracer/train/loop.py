@@ -223,9 +223,10 @@ def train(cfg: TrainConfig) -> dict:
                 "env_config": env_cfg.to_dict(), "reason": reason}
 
     def checkpoint(reason: str) -> None:
-        atomic_torch_save(payload(reason), last_path)
+        data = payload(reason)
+        atomic_torch_save(data, last_path)
         if reason == "best":
-            atomic_torch_save(payload, os.path.join(cfg.out, "best.pt"))
+            atomic_torch_save(data, os.path.join(cfg.out, "best.pt"))
         if cfg.save_replay:
             replay.save(os.path.join(cfg.out, "replay.npz"))
         atomic_json({k: v for k, v in state.items()}, os.path.join(cfg.out, "history.json"))
