@@ -45,6 +45,30 @@ def test_quantile_huber_matches_a_loop():
     assert math.isclose(float(L.quantile_huber_loss(pred, target, taus)), want, rel_tol=1e-5)
 
 
+@pytest.mark.parametrize("kappa,weighted", [(1.0, False), (0.5, True), (3.0, False)])
+def test_quantile_huber_fused_gradient_matches_autograd(kappa, weighted):
+    # the loss computes its own gradient: values and gradients must equal autograd on the textbook form,
+    # on residuals on both sides of the threshold and of zero
+    g = torch.Generator().manual_seed(1)
+    pred = (torch.randn(64, 8, generator=g, dtype=torch.float64) * 3).requires_grad_(True)
+    target = torch.randn(64, 6, generator=g, dtype=torch.float64) * 3
+    weights = torch.rand(64, generator=g, dtype=torch.float64) if weighted else None
+    taus = L.midpoint_taus(8, dtype=torch.float64)
+    got = L.quantile_huber_loss(pred, target, taus, kappa, weights)
+    (g_got,) = torch.autograd.grad(got * 2.5, pred)
+    ref_pred = pred.detach().clone().requires_grad_(True)
+    want = L.quantile_huber_loss_reference(ref_pred, target, taus, kappa, weights)
+    (g_want,) = torch.autograd.grad(want * 2.5, ref_pred)
+    assert torch.allclose(got, want, rtol=1e-12, atol=0)
+    assert torch.allclose(g_got, g_want, rtol=1e-10, atol=1e-14)
+    assert torch.autograd.gradcheck(lambda p: L.quantile_huber_loss(p, target, taus, kappa, weights), (pred,))
+
+
+def test_quantile_huber_rejects_a_non_positive_threshold():
+    with pytest.raises(ValueError, match="kappa"):
+        L.quantile_huber_loss(torch.zeros(1, 1), torch.zeros(1, 1), torch.tensor([0.5]), kappa=0.0)
+
+
 def test_quantile_huber_minimiser_is_the_quantile():
     # the loss of a single quantile against many samples is minimised near the tau-quantile
     samples = torch.linspace(0, 10, 1001)[None, :]

@@ -204,6 +204,22 @@ def test_course_horizon_option_scales_the_points():
     assert np.all(np.diff(centre(o_near)[:, 0]) > 0)
 
 
+def test_course_min_speed_floor_fixes_the_points_in_metres():
+    # a floor above the car's speed: the points lie at fixed distances (5.9 s x 25 m/s = 147.5 m),
+    # whatever the speed; the default floor (10 m/s) leaves them at 5.9 s of the car's speed
+    fixed = oval_env(image=False, course_min_speed=25.0)
+    centre = lambda o: o["course"][177:354].reshape(59, 3)  # noqa: E731
+    slow, _ = fixed.reset(seed=0, options={"s": 550.0, "speed": 12.0})
+    fast, _ = fixed.reset(seed=0, options={"s": 550.0, "speed": 20.0})
+    assert centre(slow)[-1, 0] == pytest.approx(147.5, abs=3.0)
+    assert np.allclose(centre(slow), centre(fast), atol=1e-3)
+    default = oval_env(image=False)
+    o, _ = default.reset(seed=0, options={"s": 550.0, "speed": 12.0})
+    assert centre(o)[-1, 0] == pytest.approx(70.8, abs=2.0)
+    with pytest.raises(ValueError, match="course_min_speed"):
+        EnvConfig(**{**OVAL, "course_min_speed": 0.0})
+
+
 def test_pixel_dropout_and_external_mask():
     env = oval_env(pixel_dropout_pct=20.0)
     obs, _ = env.reset(seed=0, options={"s": 10.0})

@@ -37,9 +37,55 @@ def huber(u: torch.Tensor, kappa: float = 1.0) -> torch.Tensor:
     return torch.where(a <= kappa, 0.5 * u * u, kappa * (a - 0.5 * kappa))
 
 
+class _QuantileHuberLoss(torch.autograd.Function):
+    """QR-DQN's quantile Huber loss with its gradient computed in the same pass.
+
+    Autograd through the textbook form keeps half a dozen (B, N, M) intermediates and runs as many
+    element-wise kernels again backwards; on a CPU that was a third of a privileged gradient step
+    (`pixelracer bench learner`). The loss is rho(u) = w h(u) / kappa with u = T_j - theta_i,
+    w = |tau_i - 1{u < 0}| and, with c = clamp(u, -kappa, kappa), h(u) = c (u - c / 2) (which is u^2 / 2
+    inside the threshold and kappa (|u| - kappa / 2) outside), so d rho / d theta_i = -w c / kappa:
+    the clamped residual the forward pass needs anyway. Same math as autograd on the textbook form
+    (tests/test_agent_losses.py compares both, values and gradients)."""
+
+    @staticmethod
+    def forward(ctx, pred, target, taus, kappa, weights):
+        b, _ = pred.shape
+        m = target.shape[1]
+        u = target[:, None, :] - pred[:, :, None]                  # (B, N, M)
+        c = u.clamp(-kappa, kappa)
+        t = taus[None, :, None].to(pred.dtype)
+        w = torch.where(u < 0, 1.0 - t, t)
+        h = torch.add(u, c, alpha=-0.5).mul_(c).mul_(w)            # w c (u - c / 2)
+        per_sample = h.sum(dim=(1, 2)) / (m * kappa)                # sum over i, mean over j
+        grad = (w.mul_(c)).sum(dim=2).mul_(-1.0 / (m * kappa * b))  # d loss / d pred, (B, N)
+        if weights is not None:
+            per_sample = per_sample * weights
+            grad = grad * weights[:, None]
+        ctx.save_for_backward(grad)
+        return per_sample.mean()
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        (grad,) = ctx.saved_tensors
+        return grad * grad_out, None, None, None, None
+
+
 def quantile_huber_loss(pred: torch.Tensor, target: torch.Tensor, taus: torch.Tensor, kappa: float = 1.0,
                         weights: torch.Tensor | None = None) -> torch.Tensor:
-    """pred (B, N) quantiles, target (B, M) samples (no gradient through it), taus (N,) -> scalar."""
+    """pred (B, N) quantiles, target (B, M) samples (no gradient through it), taus (N,) -> scalar.
+
+    Differentiable in `pred` only (first order), computed by `_QuantileHuberLoss`;
+    `quantile_huber_loss_reference` is the same loss written for autograd."""
+    if kappa <= 0:
+        raise ValueError(f"kappa must be > 0, got {kappa}")
+    return _QuantileHuberLoss.apply(pred, target.detach(), taus, float(kappa),
+                                    None if weights is None else weights.detach())
+
+
+def quantile_huber_loss_reference(pred: torch.Tensor, target: torch.Tensor, taus: torch.Tensor, kappa: float = 1.0,
+                                  weights: torch.Tensor | None = None) -> torch.Tensor:
+    """The textbook form of `quantile_huber_loss` through autograd (what its tests check it against)."""
     target = target.detach()
     u = target[:, None, :] - pred[:, :, None]                      # (B, N, M)
     weight = (taus[None, :, None] - (u < 0).to(pred.dtype)).abs()

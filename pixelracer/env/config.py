@@ -39,6 +39,10 @@ class EnvConfig:
     include_velocity: bool = True
     include_acceleration: bool = True
     course_horizon_s: float = 5.9      # 59 points at 0.1 s steps; the paper's ablations use 2 and 4
+    course_min_speed: float = 10.0     # m/s: the course points' horizon is course_horizon_s at the car's speed,
+                                       # never below this one (ours; 10: a car at standstill still sees 59 m).
+                                       # A floor above the top speed makes the points fixed distances ahead
+                                       # (docs/environment.md, 'Course points')
     proprio_noise_pct: float = 0.0     # multiplicative Gaussian noise, std in % of each value
     pixel_dropout_pct: float = 0.0     # % of image pixels set to black at random, each step
     # episode
@@ -75,6 +79,8 @@ class EnvConfig:
             raise ValueError(f"image_size must be {IMAGE_SIZES_HINT}, got {self.image_size!r}")
         if not 0.1 <= self.course_horizon_s <= 30.0:
             raise ValueError(f"course_horizon_s must lie in [0.1, 30] s, got {self.course_horizon_s}")
+        if not 1.0 <= self.course_min_speed <= 200.0:
+            raise ValueError(f"course_min_speed must lie in [1, 200] m/s, got {self.course_min_speed}")
         for name in ("proprio_noise_pct", "pixel_dropout_pct"):
             v = getattr(self, name)
             if not 0.0 <= v <= 100.0:

@@ -15,7 +15,7 @@ import numpy as np
 from ..sim import World
 from ..sim import state as S
 from .config import EnvConfig
-from .observation import COURSE_MIN_SPEED, COURSE_POINTS, build_proprio, course_points
+from .observation import COURSE_POINTS, build_proprio, course_points
 from .reward import RewardConfig, reward_components, total_reward
 
 STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +-3 degrees a step
@@ -271,7 +271,7 @@ class RaceCore:
         obs["proprio"] = proprio
         course = np.empty((self.n, 3 * COURSE_POINTS * 3), dtype=np.float32)
         course_points(st, self.track.geom, self.track.ds, self.track.length, cfg.course_horizon_s,
-                      COURSE_MIN_SPEED, course)
+                      cfg.course_min_speed, course)
         obs["course"] = course
         return obs
 
