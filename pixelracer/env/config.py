@@ -42,7 +42,7 @@ class EnvConfig:
     course_min_speed: float = 10.0     # m/s: the course points' horizon is course_horizon_s at the car's speed,
                                        # never below this one (ours; 10: a car at standstill still sees 59 m).
                                        # A floor above the top speed makes the points fixed distances ahead
-                                       # (docs/environment.md, 'Course points')
+                                       # (docs/env.md; measured not to pay on Monza)
     proprio_noise_pct: float = 0.0     # multiplicative Gaussian noise, std in % of each value
     pixel_dropout_pct: float = 0.0     # % of image pixels set to black at random, each step
     # episode
