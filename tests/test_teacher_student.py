@@ -254,3 +254,15 @@ def test_env_options_reach_the_training_env(tmp_path):
     assert env_config_from_checkpoint(ck).grayscale is True
     with pytest.raises(ValueError, match="unknown EnvConfig field"):
         TrainConfig(env_options='{"colour": false}')
+
+
+def test_teacher_with_another_course_view_is_refused(tmp_path):
+    """Same shapes, other meaning: a teacher trained on a 4 s view cannot start the critics of a 5.9 s run."""
+    import json
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=2, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False)
+    ck = train(TrainConfig(**common, agent="privileged", out=str(tmp_path / "teacher"),
+                           env_options=json.dumps({"course_horizon_s": 4.0})))["checkpoint"]
+    with pytest.raises(ValueError, match="course_horizon_s 4.0.*--env-options"):
+        train(TrainConfig(**common, agent="vision", teacher=ck, out=str(tmp_path / "student")))

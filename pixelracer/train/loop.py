@@ -10,6 +10,7 @@ when it was saved with --save-replay; otherwise the replay refills with the curr
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -384,7 +385,7 @@ def sample_batch(replay: SequenceReplay, demo_replay: SequenceReplay | None, bat
 def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
     """A privileged checkpoint as a teacher: its actor (frozen, on the learner's side), a `Policy` of it
     for the warm-up, and its learner state (for the critics). The teacher must have been trained on
-    the same track, car and tyre, and see observations of the same shapes."""
+    the same track, car and tyre, with the same view of the course, and see observations of the same shapes."""
     from ..agent import AgentConfig
     from ..agent.qrsac import build_actor
     from .checkpoint import env_config_from_checkpoint, policy_from_checkpoint
@@ -397,6 +398,16 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
     if differ:
         raise ValueError(f"--teacher {path!r} was trained on another task ({', '.join(f'{k} {theirs[k]!r}' for k in differ)}; "
                          f"this run: {', '.join(f'{k} {mine[k]!r}' for k in differ)})")
+    # the critics start from the teacher's: the course points must mean the same, not only have its shape
+    theirs_env = env_config_from_checkpoint(ck)
+    view = [k for k in ("course_horizon_s", "course_min_speed")
+            if float(getattr(env_cfg, k)) != float(getattr(theirs_env, k))]
+    if view:
+        hint = json.dumps({k: getattr(theirs_env, k) for k in view})
+        raise ValueError(f"--teacher {path!r} was trained with another view of the course "
+                         f"({', '.join(f'{k} {getattr(theirs_env, k)}' for k in view)}; this run: "
+                         f"{', '.join(f'{k} {getattr(env_cfg, k)}' for k in view)}): its critics would read these "
+                         f"course points wrongly; pass the teacher's values: --env-options '{hint}'")
     for k in ("course", "proprio"):
         if tuple(ck["obs_shapes"][k]) != tuple(obs_shapes[k]):
             raise ValueError(f"--teacher {path!r} sees {k} of shape {tuple(ck['obs_shapes'][k])}, this env "
