@@ -41,8 +41,8 @@ class _QuantileHuberLoss(torch.autograd.Function):
     """QR-DQN's quantile Huber loss with its gradient computed in the same pass.
 
     Autograd through the textbook form keeps half a dozen (B, N, M) intermediates and runs as many
-    element-wise kernels again backwards; on a CPU that was a third of a privileged gradient step
-    (`pixelracer bench learner`). The loss is rho(u) = w h(u) / kappa with u = T_j - theta_i,
+    element-wise kernels again backwards; on a CPU that was about a third of a privileged gradient step
+    (torch.profiler; benchmarks/learner_speed/README.md). The loss is rho(u) = w h(u) / kappa with u = T_j - theta_i,
     w = |tau_i - 1{u < 0}| and, with c = clamp(u, -kappa, kappa), h(u) = c (u - c / 2) (which is u^2 / 2
     inside the threshold and kappa (|u| - kappa / 2) outside), so d rho / d theta_i = -w c / kappa:
     the clamped residual the forward pass needs anyway. Same math as autograd on the textbook form

@@ -2,7 +2,8 @@
 
 Course points (the critic's privileged input, after GT Sophy): the left limit, the centre line and
 the right limit at the arc lengths the car would reach in 0.1 s, 0.2 s, ... 5.9 s at its current
-speed (never below `COURSE_MIN_SPEED`, so a car at standstill still sees the road ahead), as
+speed (never below the env's `course_min_speed`, default `COURSE_MIN_SPEED`, so a car at standstill
+still sees the road ahead), as
 (x, y, z) in the car's own frame (x forward, y left, z up; rotated by yaw, pitch and roll).
 """
 from __future__ import annotations
