@@ -112,6 +112,17 @@ def test_twin_critic_picks_lower_mean_per_sample():
     assert not torch.equal(L.select_lower_mean(z1, z2), torch.minimum(z1, z2))
 
 
+def test_target_combines_twin_critics_by_lower_mean_or_quantile_average():
+    z1 = torch.tensor([[0.0, 2.0], [5.0, 5.0]])   # means 1, 5
+    z2 = torch.tensor([[-3.0, 4.0], [1.0, 2.0]])  # means 0.5, 1.5
+    assert torch.equal(L.combine_target_quantiles(z1, z2, "lower"), L.select_lower_mean(z1, z2))
+    avg = L.combine_target_quantiles(z1, z2, "mean")
+    assert torch.equal(avg, torch.tensor([[-1.5, 3.0], [3.0, 3.5]]))
+    assert bool((avg.mean(1) >= L.select_lower_mean(z1, z2).mean(1)).all())   # never more pessimistic
+    with pytest.raises(ValueError, match="lower, mean"):
+        L.combine_target_quantiles(z1, z2, "max")
+
+
 def test_actor_combines_twin_critic_means_by_min_or_mean():
     q1, q2 = torch.tensor([1.0, 7.0, -2.0]), torch.tensor([3.0, 5.0, -6.0])
     assert torch.equal(L.combine_critic_means(q1, q2), torch.tensor([1.0, 5.0, -6.0]))      # default: SAC's min

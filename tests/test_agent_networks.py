@@ -128,6 +128,23 @@ def test_actor_q_mean_changes_only_the_actor_step_where_the_critics_disagree():
         AgentConfig.from_preset("compact", "privileged", actor_q="max")
 
 
+def test_target_q_mean_raises_the_critics_target_where_the_target_critics_disagree():
+    """`target_q` changes the critics' step (its target), not the first actor step's critics."""
+    obs = {k: v.numpy() for k, v in _obs(8, ("proprio", "course")).items()}
+    batch = {"obs": obs, "next_obs": obs, "action": np.zeros((8, 2), np.float32),
+             "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}
+    metrics = {}
+    for how in ("lower", "mean"):
+        learner = QRSAC(AgentConfig.from_preset("compact", "privileged", batch_size=8, target_q=how), SHAPES, seed=0)
+        with torch.no_grad():     # the second target critic 100 above the first
+            learner.target_critics[1].head[-1].bias += 100.0 / learner.target_critics[1].value_scale
+        metrics[how] = learner.update(batch)
+    # the lower target is the first critic's; the mean is 45 (0.9 x 50) above it: a larger critic loss
+    assert metrics["mean"]["critic_loss"] > metrics["lower"]["critic_loss"] + 10.0
+    with pytest.raises(ValueError, match="target_q"):
+        AgentConfig.from_preset("compact", "privileged", target_q="upper")
+
+
 def test_critic_gradients_are_clipped():
     cfg = AgentConfig.from_preset("compact", "privileged", batch_size=16, critic_grad_clip=1e-3)
     learner = QRSAC(cfg, SHAPES, seed=0)

@@ -56,16 +56,22 @@ def _random_batch(rng, b=32):
             "steps": np.full(b, 7)}
 
 
-def test_student_is_pulled_toward_the_teacher():
-    """With a large distillation weight, a few hundred steps bring the student's actions to the teacher's."""
+@pytest.mark.parametrize("variant", ["vision", "privileged"])
+def test_student_is_pulled_toward_the_teacher(variant):
+    """With a large distillation weight, a few hundred steps bring the student's actions to the teacher's
+    (a vision student, or a privileged one: another generation of the teacher's own agent)."""
     torch.manual_seed(0)
     teacher = Actor("privileged", "compact", SHAPES)
     with torch.no_grad():                               # a teacher with a definite opinion: steer right, throttle
         teacher.head[-1].bias.copy_(torch.tensor([0.6, 1.5, 0.0, 0.0]))
-    cfg = AgentConfig.from_preset("compact", "vision", batch_size=32, distil_weight=50.0)
-    learner = QRSAC(cfg, SHAPES, seed=0)
+    cfg = AgentConfig.from_preset("compact", variant, batch_size=32, distil_weight=50.0)
+    shapes = SHAPES if variant == "vision" else {k: v for k, v in SHAPES.items() if k != "image"}
+    learner = QRSAC(cfg, shapes, seed=0)
     learner.set_teacher(teacher)
     batch = _random_batch(np.random.default_rng(0))
+    if variant == "privileged":
+        for part in ("obs", "next_obs"):
+            batch[part].pop("image")
     obs = {k: torch.as_tensor(v) for k, v in batch["obs"].items()}
 
     def gap():
@@ -266,3 +272,19 @@ def test_teacher_with_another_course_view_is_refused(tmp_path):
                            env_options=json.dumps({"course_horizon_s": 4.0})))["checkpoint"]
     with pytest.raises(ValueError, match="course_horizon_s 4.0.*--env-options"):
         train(TrainConfig(**common, agent="vision", teacher=ck, out=str(tmp_path / "student")))
+
+
+def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):
+    """Another generation of the same agent: a fresh privileged actor distilled from a privileged teacher,
+    its critics starting from the teacher's (the distillation loss is logged, so the teacher was used)."""
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=3, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False, agent="privileged")
+    ck = train(TrainConfig(**common, out=str(tmp_path / "teacher")))["checkpoint"]
+    student = with_recipe(dict(common, recipe="teacher-student", teacher=ck, out=str(tmp_path / "student"),
+                               critic_layer_norm=False, seed=1))     # another seed: another initialisation
+    assert student.warmup_driver == "teacher" and student.agent_config().distil_weight == 1.0
+    ck_s = train(student)["checkpoint"]
+    t, s = (torch.load(f, map_location="cpu", weights_only=False)["learner"] for f in (ck, ck_s))
+    gaps = [float((a - b).abs().max()) for a, b in zip(t["critics"].values(), s["critics"].values())]
+    assert s["grad_steps"] == 3 and max(gaps) < 0.05, f"the critics did not start from the teacher's: {max(gaps)}"

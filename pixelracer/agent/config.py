@@ -13,6 +13,7 @@ VARIANTS = ("vision", "symmetric", "privileged")
 PRESETS = ("paper", "compact")
 DISTRIBUTIONS = ("truncated", "tanh")
 ACTOR_Q = ("min", "mean")
+TARGET_Q = ("lower", "mean")
 
 
 def check_choice(kind: str, value: str, allowed: tuple[str, ...]) -> None:
@@ -90,13 +91,17 @@ class AgentConfig:
     actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
                                        # paper's) | mean (ours, issue 14: less pessimism where the critics
                                        # disagree, which is where the policy has rarely driven); the critics'
-                                       # target keeps the lower critic either way
+                                       # target is `target_q`'s
+    target_q: str = "lower"            # the critics' target from the twin target critics: lower (per sample the
+                                       # critic with the lower quantile mean, the paper's) | mean (ours, issue 14:
+                                       # their quantile-wise average, less pessimism compounded through the target)
 
     def __post_init__(self):
         check_choice("agent variant", self.variant, VARIANTS)
         check_choice("preset", self.preset, PRESETS)
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
         check_choice("actor_q", self.actor_q, ACTOR_Q)
+        check_choice("target_q", self.target_q, TARGET_Q)
         if self.critic_hidden is not None:
             hidden = tuple(int(h) for h in self.critic_hidden)
             if not hidden or any(h < 1 for h in hidden):

@@ -125,6 +125,17 @@ def select_lower_mean(z1: torch.Tensor, z2: torch.Tensor) -> torch.Tensor:
     return torch.where(pick2, z2, z1)
 
 
+def combine_target_quantiles(z1: torch.Tensor, z2: torch.Tensor, how: str = "lower") -> torch.Tensor:
+    """(B, N) x 2 -> (B, N): the twin target critics' quantiles combined into the target's: per sample
+    the critic with the lower mean (`lower`, the paper's) or their quantile-wise average (`mean`, still a
+    non-decreasing quantile function when both are sorted)."""
+    if how == "lower":
+        return select_lower_mean(z1, z2)
+    if how == "mean":
+        return 0.5 * (z1 + z2)
+    raise ValueError(f"unknown target combination {how!r}; allowed: lower, mean")
+
+
 def combine_critic_means(q1: torch.Tensor, q2: torch.Tensor, how: str = "min") -> torch.Tensor:
     """(B,) x 2 -> (B,): the twin critics' mean values combined for the actor's loss: their
     elementwise minimum (`min`, SAC's clipped double Q) or their average (`mean`)."""

@@ -3,7 +3,8 @@
 One `update(batch)` is one gradient step of the critics and then of the actor:
 
 1. target: a' ~ pi(.|s') from the current policy at the n-step bootstrap observation; the target
-   critics' quantiles at (s', a'), per sample from the critic with the lower quantile mean;
+   critics' quantiles at (s', a'), per sample from the critic with the lower quantile mean (`target_q`
+   'mean': their quantile-wise average);
    T = R + gamma^m (Z - alpha log pi(a'|s')) (zero discount after a termination).
 2. critics: the quantile Huber loss of each critic's 32 mid-point quantiles against T; Adam; the
    gradients of both critics clipped together to a global norm (10).
@@ -211,7 +212,7 @@ class QRSAC:
         with torch.no_grad():
             next_a, next_logp = sample_with_log_prob(self.actor(nxt), self.generator)
             z1t, z2t = (c(nxt, next_a) for c in self.target_critics)
-            target = L.critic_target(R, disc, L.select_lower_mean(z1t, z2t), next_logp, cfg.alpha)
+            target = L.critic_target(R, disc, L.combine_target_quantiles(z1t, z2t, cfg.target_q), next_logp, cfg.alpha)
         # 2. critics
         z1, z2 = (c(obs, a) for c in self.critics)
         critic_loss = (L.quantile_huber_loss(z1, target, self.taus, cfg.huber_kappa)

@@ -11,7 +11,7 @@ import math
 import os
 from dataclasses import dataclass, field, fields
 
-from ..agent.config import ACTOR_Q, DISTRIBUTIONS, PRESETS, VARIANTS, AgentConfig, check_choice
+from ..agent.config import ACTOR_Q, DISTRIBUTIONS, PRESETS, TARGET_Q, VARIANTS, AgentConfig, check_choice
 
 
 WARMUP_DRIVERS = ("random", "builtin", "teacher")
@@ -100,6 +100,10 @@ class TrainConfig:
     actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
                                    "the default) or mean (less pessimism where the critics disagree)",
                              choices=ACTOR_Q)
+    target_q: str | None = _f(None, "how the critics' target combines the twin target critics: lower (per sample "
+                                    "the one with the lower mean: the paper's, the default) or mean (their "
+                                    "quantile-wise average: less pessimism compounded through the target)",
+                              choices=TARGET_Q)
     lr_final: float = _f(1.0, "learning rates fall linearly to this fraction of their start value at the end "
                               "of --hours (1: constant, the paper)")
     lr_decay_start: float = _f(0.0, "hours of training after which the learning-rate decay begins")
@@ -233,8 +237,6 @@ class TrainConfig:
         self.critic_widths()          # and so is a malformed --critic-hidden
         if self.teacher and self.workers > 0:
             raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
-        if self.teacher and self.agent == "privileged":
-            raise ValueError("--teacher trains a student with images: use --agent vision (or symmetric)")
         if self.teacher_hours < 0 or not math.isfinite(self.teacher_hours):
             raise ValueError(f"teacher_hours must be a finite number >= 0, got {self.teacher_hours}")
         if self.warmup_noise < 0:
@@ -349,7 +351,7 @@ class TrainConfig:
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
-                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q,
+                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q, target_q=self.target_q,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
                                        pedal_noise_share=self.pedal_noise_share)
 
