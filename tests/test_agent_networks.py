@@ -129,7 +129,7 @@ def test_actor_q_mean_changes_only_the_actor_step_where_the_critics_disagree():
 
 
 def test_target_q_mean_raises_the_critics_target_where_the_target_critics_disagree():
-    """`target_q` changes the critics' step (its target), not the first actor step's critics."""
+    """`target_q` changes the critics' target: with the target critics 100 apart, `mean` sits 50 above `lower`."""
     obs = {k: v.numpy() for k, v in _obs(8, ("proprio", "course")).items()}
     batch = {"obs": obs, "next_obs": obs, "action": np.zeros((8, 2), np.float32),
              "returns": np.ones(8, np.float32), "discount": np.full(8, 0.9, np.float32)}

@@ -276,7 +276,7 @@ def test_teacher_with_another_course_view_is_refused(tmp_path):
 
 def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):
     """Another generation of the same agent: a fresh privileged actor distilled from a privileged teacher,
-    its critics starting from the teacher's (the distillation loss is logged, so the teacher was used)."""
+    its critics starting from the teacher's (a student of another seed, so not by chance)."""
     common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
                   epochs=1, grad_steps_per_epoch=3, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
                   threads=1, replay_capacity=5000, progress=False, agent="privileged")
