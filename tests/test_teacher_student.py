@@ -56,12 +56,14 @@ def _random_batch(rng, b=32):
             "steps": np.full(b, 7)}
 
 
-@pytest.mark.parametrize("variant", ["vision", "privileged"])
-def test_student_is_pulled_toward_the_teacher(variant):
+@pytest.mark.parametrize("variant,teacher_variant", [("vision", "privileged"), ("privileged", "privileged"),
+                                                     ("vision", "vision")])
+def test_student_is_pulled_toward_the_teacher(variant, teacher_variant):
     """With a large distillation weight, a few hundred steps bring the student's actions to the teacher's
-    (a vision student, or a privileged one: another generation of the teacher's own agent)."""
+    (a vision student, or another generation of the teacher's own agent: privileged, or vision, whose
+    teacher labels the batch's images)."""
     torch.manual_seed(0)
-    teacher = Actor("privileged", "compact", SHAPES)
+    teacher = Actor(teacher_variant, "compact", SHAPES)
     with torch.no_grad():                               # a teacher with a definite opinion: steer right, throttle
         teacher.head[-1].bias.copy_(torch.tensor([0.6, 1.5, 0.0, 0.0]))
     cfg = AgentConfig.from_preset("compact", variant, batch_size=32, distil_weight=50.0)
@@ -288,3 +290,24 @@ def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):
     t, s = (torch.load(f, map_location="cpu", weights_only=False)["learner"] for f in (ck, ck_s))
     gaps = [float((a - b).abs().max()) for a, b in zip(t["critics"].values(), s["critics"].values())]
     assert s["grad_steps"] == 3 and max(gaps) < 0.05, f"the critics did not start from the teacher's: {max(gaps)}"
+
+
+def test_vision_student_of_a_vision_teacher_trains_and_a_privileged_one_is_refused(tmp_path):
+    """Another generation of the vision agent: the teacher's actor labels the replay's images, its critics
+    start the student's, it drives the warm-up from the image. A privileged student stores no images, so
+    a vision teacher is refused with the reason."""
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=3, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False)
+    ck = train(TrainConfig(**common, agent="vision", out=str(tmp_path / "teacher")))["checkpoint"]
+    student = with_recipe(dict(common, recipe="teacher-student", agent="vision", teacher=ck, seed=1,
+                               critic_layer_norm=False, out=str(tmp_path / "student")))
+    summary = train(student)
+    t, s = (torch.load(f, map_location="cpu", weights_only=False)["learner"] for f in (ck, summary["checkpoint"]))
+    gaps = [float((a - b).abs().max()) for a, b in zip(t["critics"].values(), s["critics"].values())]
+    assert s["grad_steps"] == 3 and max(gaps) < 0.05, f"the critics did not start from the teacher's: {max(gaps)}"
+    with pytest.raises(ValueError, match="vision agent: it labels the replay's camera images"):
+        train(TrainConfig(**common, agent="privileged", teacher=ck, out=str(tmp_path / "privileged")))
+    with pytest.raises(ValueError, match="another camera image.*grayscale"):
+        train(TrainConfig(**common, agent="vision", teacher=ck, env_options='{"grayscale": true}',
+                          out=str(tmp_path / "grey")))

@@ -65,6 +65,14 @@ class AgentConfig:
     pedal_noise_rho: float = 0.9       # ours: its step-to-step correlation (0.9: about a second at 10 Hz)
     pedal_noise_share: float = 1.0     # ours: the share of each collector's cars whose pedal gets that noise (the
                                        # first round(share x cars)); the others' n-step returns stay free of it
+    throttle_probe_rate: float = 0.0   # ours (issue 14): throttle probes: per control step, the chance that a probe car
+                                       # not already probing starts holding full throttle (pedal +1; the policy still
+                                       # steers) for U{1..throttle_probe_steps} steps, so the critics see what staying
+                                       # on the throttle longer through a fast curve or into a braking zone is worth
+                                       # (0: none). Collected actions only, not the warm-up's
+    throttle_probe_steps: int = 30     # ours: the longest probe in control steps (30: 3 s at 10 Hz)
+    throttle_probe_share: float = 1.0  # ours: the share of each collector's cars that probe (the last round(share x
+                                       # cars), so that with pedal_noise_share the two sets do not overlap)
     pre_tanh_reg: float = 0.0          # ours: actor loss + pre_tanh_reg * mean(raw^2) over the actor's 4 outputs
                                        # before their tanh (SAC's reference code: 1e-3 on mean and log-std);
                                        # keeps Adam from driving them into saturation (docs/agent.md)
@@ -125,6 +133,12 @@ class AgentConfig:
             raise ValueError(f"pedal_noise_share must lie in (0, 1], got {self.pedal_noise_share}")
         if not 0.0 <= self.pedal_noise_rho < 1.0:
             raise ValueError(f"pedal_noise_rho must lie in [0, 1), got {self.pedal_noise_rho}")
+        if not (math.isfinite(self.throttle_probe_rate) and 0.0 <= self.throttle_probe_rate <= 1.0):
+            raise ValueError(f"throttle_probe_rate must be a per-step probability in [0, 1], got {self.throttle_probe_rate}")
+        if self.throttle_probe_steps < 1:
+            raise ValueError(f"throttle_probe_steps must be >= 1 control step, got {self.throttle_probe_steps}")
+        if not 0.0 < self.throttle_probe_share <= 1.0:
+            raise ValueError(f"throttle_probe_share must lie in (0, 1], got {self.throttle_probe_share}")
         if not 0.0 <= self.actor_avg_tau <= 1.0:
             raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
         for name in ("distil_weight", "distil_weight_final", "demo_bc_weight", "ai_label_weight",

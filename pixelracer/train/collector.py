@@ -46,6 +46,14 @@ class Collector:
         self._pedal_cars = (np.arange(env.num_envs) < round(share * env.num_envs)).astype(np.float32)
         self._pedal_rng = np.random.default_rng(None if seed is None else [int(seed), 7919])
         self._zp = None
+        # throttle probes (the agent's throttle_probe_*): the last cars, their own random stream
+        self.probe_rate = float(getattr(agent_cfg, "throttle_probe_rate", 0.0))
+        self.probe_steps = int(getattr(agent_cfg, "throttle_probe_steps", 30))
+        n_probe = round(float(getattr(agent_cfg, "throttle_probe_share", 1.0)) * env.num_envs)
+        self._probe_cars = np.arange(env.num_envs) >= env.num_envs - n_probe
+        self._probe_rng = np.random.default_rng(None if seed is None else [int(seed), 104729])
+        self._probe_left = np.zeros(env.num_envs, dtype=np.int64)
+        self.probe_steps_taken = 0                 # collected transitions driven by a probe (for the logs)
         self.n = env.num_envs
         self.stream_ids = np.arange(stream_offset, stream_offset + self.n)
         self.rng = np.random.default_rng(seed)
@@ -97,6 +105,22 @@ class Collector:
         a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp * self._pedal_cars, -1.0, 1.0)
         return a
 
+    def _apply_throttle_probes(self, a: np.ndarray) -> np.ndarray:
+        """The actions with full throttle on the cars in a probe; each probe car not in one starts one with
+        chance `probe_rate`, lasting U{1..probe_steps} steps (this step included). The draws are made for
+        every car every step, so the stream does not depend on who probes."""
+        start_draw = self._probe_rng.random(self.n)
+        length_draw = self._probe_rng.integers(1, self.probe_steps + 1, self.n)
+        start = self._probe_cars & (self._probe_left == 0) & (start_draw < self.probe_rate)
+        self._probe_left[start] = length_draw[start]
+        active = self._probe_left > 0
+        if active.any():
+            a = np.array(a, dtype=np.float32, copy=True)
+            a[active, 1] = 1.0
+            self._probe_left[active] -= 1
+            self.probe_steps_taken += int(active.sum())
+        return a
+
     def collect(self, steps: int, random_actions: bool = False, demo=None) -> TransitionChunk:
         """`steps` steps of every car (steps * num_envs transitions).
 
@@ -130,6 +154,8 @@ class Collector:
                 a = self.policy.act(self.obs, deterministic=False, noise=u)
                 if self.pedal_noise > 0:
                     a = self._add_pedal_noise(a)
+                if self.probe_rate > 0:
+                    a = self._apply_throttle_probes(a)
             nobs, r, te, tr, info = self.env.step(a)
             self.infos = info
             act[t], rew[t], term[t], trunc[t] = a, r, te, tr
@@ -144,6 +170,8 @@ class Collector:
                 self._z[done] = self.rng.standard_normal((done.size, 2))
             if done.size and self._zp is not None:
                 self._zp[done] = self._pedal_rng.standard_normal(done.size)
+            if done.size:
+                self._probe_left[done] = 0                # a probe does not carry into the next episode
             for e in done:
                 fo = info["final_obs"][e]
                 for k in self.keys:

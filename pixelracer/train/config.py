@@ -97,6 +97,12 @@ class TrainConfig:
     pedal_noise_until_step: int | None = _f(None, "the gradient step from which the collection adds no more pedal "
                                                   "noise (transitions already in the replay keep theirs; default: "
                                                   "none, the noise throughout)")
+    throttle_probe_rate: float | None = _f(None, "throttle probes: per control step, the chance that a probe car starts "
+                                                 "holding full throttle (the policy still steers) for 1 to "
+                                                 "--throttle-probe-steps steps (default 0: none)")
+    throttle_probe_steps: int | None = _f(None, "the longest throttle probe, in control steps (default 30: 3 s)")
+    throttle_probe_share: float | None = _f(None, "the share of the cars that probe: the last round(share x cars) "
+                                                  "(default 1: all)")
     actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
                                    "the default) or mean (less pessimism where the critics disagree)",
                              choices=ACTOR_Q)
@@ -125,7 +131,8 @@ class TrainConfig:
     recipe: str = _f("paper", "training recipe: paper (the paper's, with the options as given) or teacher-student "
                               "(demonstrations in every batch, LayerNorm critics, a privileged teacher distilled "
                               "into the vision agent; docs/training.md)", choices=RECIPES)
-    teacher: str | None = _f(None, "checkpoint of a privileged agent: its critics start this agent's, it drives "
+    teacher: str | None = _f(None, "checkpoint of a privileged agent (or of a vision agent, for a vision student: "
+                                   "another generation): its critics start this agent's, it drives "
                                    "the warm-up (--warmup-driver teacher) and its actions are distilled into "
                                    "this agent's actor (--distil-weight)")
     teacher_hours: float = _f(0.0, "with --recipe teacher-student and an image agent but no --teacher: first train "
@@ -353,7 +360,10 @@ class TrainConfig:
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps, actor_q=self.actor_q, target_q=self.target_q,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
-                                       pedal_noise_share=self.pedal_noise_share)
+                                       pedal_noise_share=self.pedal_noise_share,
+                                       throttle_probe_rate=self.throttle_probe_rate,
+                                       throttle_probe_steps=self.throttle_probe_steps,
+                                       throttle_probe_share=self.throttle_probe_share)
 
     def env_config(self):
         from ..env import EnvConfig

@@ -49,7 +49,7 @@ class DemoDriver:
 
 
 class TeacherDriver:
-    """A batch driver for `Collector.collect(demo=...)`: a trained policy (a privileged teacher) drives
+    """A batch driver for `Collector.collect(demo=...)`: a trained policy (a teacher: privileged or vision) drives
     every car with its deterministic actions plus Gaussian noise of std `noise`."""
 
     def __init__(self, policy, noise: float = 0.15, seed: int | None = None):

@@ -22,6 +22,7 @@ import numpy as np
 import torch
 
 from ..agent import QRSAC, Policy, SequenceReplay, capacity_for_budget, check_fits, needed_keys
+from ..agent.networks import ACTOR_KEYS
 from ..agent.replay import AI_ACTION_KEY, AI_ACTION_SPEC, obs_specs_from_space
 from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
 from .collector import Collector
@@ -240,6 +241,7 @@ def train(cfg: TrainConfig) -> dict:
     grad_debt = 0.0
     metrics_acc: dict[str, list[float]] = {}
     t_window, env_window, grad_window = time.perf_counter(), state["env_steps"], state["grad_steps"]
+    probe_window = collector.probe_steps_taken
     epoch_grad = state["grad_steps"] - state["epoch"] * cfg.epoch_steps
     interrupted = False
     old_handler = signal.getsignal(signal.SIGINT)
@@ -298,6 +300,10 @@ def train(cfg: TrainConfig) -> dict:
                     writer.scalar("speed/env_steps_per_s", (state["env_steps"] - env_window) / dt, state["grad_steps"])
                     writer.scalar("speed/grad_steps_per_s", (state["grad_steps"] - grad_window) / dt, state["grad_steps"])
                     writer.scalar("collect/env_steps", state["env_steps"], state["grad_steps"])
+                    if collector.probe_rate > 0:         # the window's share of transitions that probes drove
+                        writer.scalar("collect/throttle_probe_share", (collector.probe_steps_taken - probe_window)
+                                      / max(state["env_steps"] - env_window, 1), state["grad_steps"])
+                        probe_window = collector.probe_steps_taken
                     metrics_acc = {}
                     t_window, env_window, grad_window = now, state["env_steps"], state["grad_steps"]
                 if epoch_grad >= cfg.epoch_steps:
@@ -382,17 +388,25 @@ def sample_batch(replay: SequenceReplay, demo_replay: SequenceReplay | None, bat
     return batch
 
 
+# agents that can teach: their critics read the course points, as every student's do
+TEACHER_VARIANTS = ("privileged", "vision")
+
+
 def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
-    """A privileged checkpoint as a teacher: its actor (frozen, on the learner's side), a `Policy` of it
-    for the warm-up, and its learner state (for the critics). The teacher must have been trained on
-    the same track, car and tyre, with the same view of the course, and see observations of the same shapes."""
+    """A checkpoint as a teacher: its actor (frozen, on the learner's side), a `Policy` of it for the
+    warm-up, and its learner state (for the critics). A teacher is privileged (its actor reads the course
+    points) or vision (its actor reads the camera image, so it labels only a replay that stores images:
+    another generation of a vision agent); either way its critics read the course points. It must have
+    been trained on the same track, car and tyre, with the same view of the course (and, for a vision
+    teacher, the same camera image), and see observations of the same shapes."""
     from ..agent import AgentConfig
     from ..agent.qrsac import build_actor
     from .checkpoint import env_config_from_checkpoint, policy_from_checkpoint
     policy, ck = policy_from_checkpoint(path)
     tcfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
-    if tcfg.variant != "privileged":
-        raise ValueError(f"--teacher {path!r} is a {tcfg.variant!r} agent; a teacher must be privileged")
+    if tcfg.variant not in TEACHER_VARIANTS:
+        raise ValueError(f"--teacher {path!r} is a {tcfg.variant!r} agent, whose critics read the image; a teacher "
+                         f"must be one of {', '.join(TEACHER_VARIANTS)} (critics on the course points)")
     mine, theirs = env_cfg.resolved(), env_config_from_checkpoint(ck).resolved()
     differ = [k for k in ("track", "car", "tyre") if mine[k] != theirs[k]]
     if differ:
@@ -408,7 +422,17 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
                          f"({', '.join(f'{k} {getattr(theirs_env, k)}' for k in view)}; this run: "
                          f"{', '.join(f'{k} {getattr(env_cfg, k)}' for k in view)}): its critics would read these "
                          f"course points wrongly; pass the teacher's values: --env-options '{hint}'")
-    for k in ("course", "proprio"):
+    reads_image = "image" in ACTOR_KEYS[tcfg.variant]
+    if reads_image and "image" not in obs_shapes:
+        raise ValueError(f"--teacher {path!r} is a vision agent: it labels the replay's camera images, and this run "
+                         f"stores none (its agent does not see the image); use a privileged teacher")
+    camera = [k for k in ("image_size", "grayscale", "mirror") if getattr(env_cfg, k) != getattr(theirs_env, k)]
+    if reads_image and camera:
+        raise ValueError(f"--teacher {path!r} is a vision agent trained on another camera image "
+                         f"({', '.join(f'{k} {getattr(theirs_env, k)!r}' for k in camera)}; this run: "
+                         f"{', '.join(f'{k} {getattr(env_cfg, k)!r}' for k in camera)}): it would label images "
+                         f"it has never seen; pass the teacher's values with --env-options")
+    for k in ("course", "proprio") + (("image",) if reads_image else ()):
         if tuple(ck["obs_shapes"][k]) != tuple(obs_shapes[k]):
             raise ValueError(f"--teacher {path!r} sees {k} of shape {tuple(ck['obs_shapes'][k])}, this env "
                              f"{tuple(obs_shapes[k])}")

@@ -1,0 +1,69 @@
+"""Throttle probes on collected actions (AgentConfig.throttle_probe_*, `--throttle-probe-rate`)."""
+import numpy as np
+import pytest
+
+from pixelracer.agent import AgentConfig
+from pixelracer.env import EnvConfig, RacingVectorEnv
+from pixelracer.train import TrainConfig
+from pixelracer.train.collector import Collector
+
+OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
+
+
+class ConstantPolicy:
+    """Acts (0.1, 0.2) everywhere; carries an agent config like `pixelracer.agent.Policy`."""
+
+    def __init__(self, cfg: AgentConfig):
+        self.cfg = cfg
+
+    def act(self, obs, deterministic=False, noise=None):
+        return np.tile(np.array([0.1, 0.2], np.float32), (len(obs["proprio"]), 1))
+
+
+def _collect(steps: int = 200, seed: int = 0, **probe) -> tuple[np.ndarray, Collector]:
+    env = RacingVectorEnv(8, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
+    cfg = AgentConfig.from_preset("compact", "privileged", **probe)
+    collector = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=seed)
+    return collector.collect(steps).action, collector
+
+
+def _runs(mask: np.ndarray) -> list[int]:
+    """Lengths of the runs of True in a 1-D mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(np.nonzero(edges == -1)[0] - np.nonzero(edges == 1)[0])
+
+
+def test_probes_hold_full_throttle_on_the_probe_cars_only_and_leave_steering_alone():
+    act, collector = _collect(throttle_probe_rate=0.05, throttle_probe_steps=12, throttle_probe_share=0.5)
+    pedal, steer = act[..., 1], act[..., 0]
+    assert np.all(steer == np.float32(0.1))
+    assert np.all(pedal[:, :4] == np.float32(0.2))                 # the first half never probes
+    probing = pedal[:, 4:] == 1.0
+    assert np.all((pedal[:, 4:] == 1.0) | (pedal[:, 4:] == np.float32(0.2)))
+    runs = [r for car in range(4) for r in _runs(probing[:, car])]
+    assert runs and max(runs) <= 12 + 12                         # a probe may start the step after one ends
+    # with rate r and mean length L = 6.5, the share probing is about rL / (1 + rL) = 0.245
+    assert 0.12 < probing.mean() < 0.40
+    assert collector.probe_steps_taken == int(probing.sum())
+
+
+def test_no_probes_by_default_and_the_stream_is_reproducible():
+    plain, _ = _collect(steps=50)
+    assert np.all(plain[..., 1] == np.float32(0.2))
+    a, _ = _collect(steps=80, seed=3, throttle_probe_rate=0.05)
+    b, _ = _collect(steps=80, seed=3, throttle_probe_rate=0.05)
+    c, _ = _collect(steps=80, seed=4, throttle_probe_rate=0.05)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_probe_options_are_checked_and_reach_the_agent():
+    with pytest.raises(ValueError, match="throttle_probe_rate"):
+        AgentConfig(throttle_probe_rate=1.5)
+    with pytest.raises(ValueError, match="throttle_probe_steps"):
+        AgentConfig(throttle_probe_steps=0)
+    with pytest.raises(ValueError, match="throttle_probe_share"):
+        AgentConfig(throttle_probe_share=0.0)
+    cfg = TrainConfig(**OVAL, agent="privileged", throttle_probe_rate=0.02, throttle_probe_steps=20,
+                      throttle_probe_share=0.25).agent_config()
+    assert (cfg.throttle_probe_rate, cfg.throttle_probe_steps, cfg.throttle_probe_share) == (0.02, 20, 0.25)
+    assert TrainConfig(**OVAL, agent="privileged").agent_config().throttle_probe_rate == 0.0
