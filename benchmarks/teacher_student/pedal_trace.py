@@ -9,6 +9,13 @@ car; the same start as reward_audit.py). Every `--every` metres inside each rang
 speed (km/h), steering and pedal (pedal > 0 throttle, < 0 brake) and the policy's scale on both actions
 (what collection's sampling noise is there). `pixelracer compare` gives the time per segment; this says
 what the pedal does where the time goes.
+
+    python benchmarks/teacher_student/pedal_trace.py policies/monza_vision.pt --force-throttle 1150-1950 3400-3760
+
+With `--force-throttle FROM-TO ...` it also drives the policy's lap once per range with the pedal held at
+full throttle over that range (the policy steering throughout, and driving alone after the range), and
+reports the lap time and validity against the policy's own lap: whether staying on the throttle there
+is safe, and what it is worth.
 """
 from __future__ import annotations
 
@@ -25,14 +32,17 @@ from reward_audit import evaluation_start_env
 COLUMNS = ("distance_m", "speed_kmh", "steer", "pedal", "scale_steer", "scale_pedal")
 
 
-def drive_policy(pol, ck: dict) -> np.ndarray:
-    """(steps, 6) rows of one flying lap of the policy, COLUMNS order."""
+def drive_policy(pol, ck: dict, force: tuple[float, float] | None = None) -> np.ndarray:
+    """(steps, 6) rows of one flying lap of the policy, COLUMNS order; with `force`, full throttle held
+    from force[0] to force[1] metres."""
     env, obs, info, run_up = evaluation_start_env(ck, 300.0)
     rows = []
     for _ in range(3000):
         with torch.no_grad():
             dist = pol.actor({k: torch.as_tensor(np.asarray(obs[k])[None]) for k in pol.keys})
-        a = dist.mode[0].numpy()
+        a = dist.mode[0].numpy().copy()
+        if force is not None and force[0] <= info["progress"] - run_up < force[1]:
+            a[1] = 1.0
         obs, _, term, trunc, info = env.step(a)
         rows.append([info["progress"] - run_up, info["speed"] * 3.6, a[0], a[1], *dist.scale[0].numpy()])
         if info["lap_count"] >= 1 or term or trunc:
@@ -83,6 +93,8 @@ def main() -> None:
     ap.add_argument("checkpoint", help="a policy checkpoint or exported policy file")
     ap.add_argument("--ranges", nargs="+", type=parse_range, default=[(0.0, 5800.0)], help="FROM-TO metres")
     ap.add_argument("--every", type=float, default=50.0, help="metres between printed rows (default 50)")
+    ap.add_argument("--force-throttle", nargs="+", type=parse_range, default=[], metavar="FROM-TO",
+                    help="also drive the lap with full throttle held over each range (metres)")
     ap.add_argument("--out", help="write the sampled rows as JSON here")
     args = ap.parse_args()
     if args.every <= 0:
@@ -100,6 +112,14 @@ def main() -> None:
         for x, r, s in zip(at, p, q):
             print(f"{x:6.0f}  {r[1]:6.1f} {r[2]:+.2f} {r[3]:+.2f} ({r[4]:.3f}/{r[5]:.3f})  |  {s[1]:6.1f} {s[2]:+.2f} {s[3]:+.2f}")
         out["ranges"].append({"from_m": a, "to_m": b, "policy": as_json(p), "builtin": as_json(q)})
+    out["forced"] = []
+    for a, b in args.force_throttle:
+        _, f_info = drive_policy(pol, ck, force=(a, b))
+        lap, valid = (f_info["lap_times"][:1] or [None]), (f_info["lap_valid"][:1] or [False])
+        gain = None if lap[0] is None else round(p_info["lap_times"][0] - lap[0], 3)
+        print(f"full throttle {a:.0f}-{b:.0f} m: lap {lap[0]} valid {valid[0]} "
+              f"(policy's own {p_info['lap_times'][0]:.3f} s; gain {gain} s)")
+        out["forced"].append({"from_m": a, "to_m": b, "lap_s": lap[0], "valid": bool(valid[0]), "gain_s": gain})
     if args.out:
         with open(args.out, "w") as f:
             json.dump(out, f, indent=1)
