@@ -85,6 +85,34 @@ def test_n_step_windows_across_episode_boundaries(term_at):
         assert tuple(b["action"][k]) == (t, ep)
 
 
+def test_n_step_windows_stop_before_an_off_policy_action(tmp_path):
+    """A probe's action (TransitionChunk.off_policy) at episode step 10: the windows of steps 4-9 stop
+    before it and bootstrap from its state; step 10's own window and the others are unchanged, and
+    the flags survive save and load."""
+    gamma, n, probe = 0.5, 7, 10
+    chunks = _chunks([100], 1, 40)
+    for c, ch in enumerate(chunks):
+        ch.off_policy = np.zeros(ch.reward.shape, bool)
+        if c * 4 <= probe < c * 4 + 4:
+            ch.off_policy[probe - 4 * c, 0] = True
+    rb = SequenceReplay(1, VEC, capacity=400, n_step=n, gamma=gamma, seed=2)
+    for ch in chunks:
+        rb.add_chunk(ch)
+    rb.save(str(tmp_path / "r.npz"))
+    loaded = SequenceReplay(1, VEC, capacity=400, n_step=n, gamma=gamma, seed=2)
+    loaded.load(str(tmp_path / "r.npz"))
+    assert np.array_equal(loaded.off_policy, rb.off_policy) and rb.off_policy.sum() == 1
+    b = rb.sample(500)
+    for k in range(500):
+        t = int(b["obs"]["proprio"][k][2])
+        m = probe - t if t < probe <= t + n - 1 else n
+        assert b["steps"][k] == m, (t, b["steps"][k])
+        assert np.isclose(b["returns"][k], sum(gamma ** j * (1 + t + j) for j in range(m)))
+        assert np.isclose(b["discount"][k], gamma ** m)
+        assert int(b["next_obs"]["proprio"][k][2]) == t + m
+    assert {int(t) for t in b["obs"]["proprio"][:, 2]} >= set(range(probe - n + 1, probe + 1))
+
+
 def test_ring_overwrites_oldest_and_never_samples_incomplete_windows():
     rb = SequenceReplay(2, VEC, capacity=40, n_step=3, gamma=0.9, seed=2)   # 20 slots per stream
     for ch in _chunks([1000, 1000], 2, 100):

@@ -21,10 +21,15 @@ class ConstantPolicy:
 
 
 def _collect(steps: int = 200, seed: int = 0, **probe) -> tuple[np.ndarray, Collector]:
+    chunk, collector = _chunk(steps, seed, **probe)
+    return chunk.action, collector
+
+
+def _chunk(steps: int = 200, seed: int = 0, **probe):
     env = RacingVectorEnv(8, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
     cfg = AgentConfig.from_preset("compact", "privileged", **probe)
     collector = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=seed)
-    return collector.collect(steps).action, collector
+    return collector.collect(steps), collector
 
 
 def _runs(mask: np.ndarray) -> list[int]:
@@ -67,3 +72,11 @@ def test_probe_options_are_checked_and_reach_the_agent():
                       throttle_probe_share=0.25).agent_config()
     assert (cfg.throttle_probe_rate, cfg.throttle_probe_steps, cfg.throttle_probe_share) == (0.02, 20, 0.25)
     assert TrainConfig(**OVAL, agent="privileged").agent_config().throttle_probe_rate == 0.0
+
+
+def test_probe_actions_are_marked_off_policy_for_the_replay():
+    chunk, _ = _chunk(steps=120, throttle_probe_rate=0.05, throttle_probe_share=0.5)
+    assert chunk.off_policy is not None and chunk.off_policy.shape == chunk.reward.shape
+    assert np.array_equal(chunk.off_policy, chunk.action[..., 1] == 1.0) and chunk.off_policy.any()
+    plain, _ = _chunk(steps=20)
+    assert plain.off_policy is None          # no probes: every action is the policy's

@@ -45,7 +45,9 @@ class TransitionChunk:
     ended in this chunk, in the order of `final_index` (K, 2) = (t, e) pairs. stream_ids (E,): global
     stream of each car. fresh: obs[0] comes from a fresh reset rather than continuing the stream's
     previous chunk (a collector that (re)started). episode_returns / episode_lengths: of the
-    episodes that ended in the chunk (for logging).
+    episodes that ended in the chunk (for logging). off_policy (T, E) bool or None: the action was
+    not the policy's (a throttle probe's); the n-step returns of earlier transitions stop before it,
+    so that they follow the policy only (None: every action is the policy's).
     """
 
     obs: dict[str, np.ndarray]
@@ -59,6 +61,7 @@ class TransitionChunk:
     fresh: bool = False
     episode_returns: list[float] = field(default_factory=list)
     episode_lengths: list[int] = field(default_factory=list)
+    off_policy: np.ndarray | None = None
 
     @property
     def num_steps(self) -> int:
@@ -142,13 +145,18 @@ class SequenceReplay:
         self.term = np.zeros((S, L), dtype=bool)
         self.trunc = np.zeros((S, L), dtype=bool)
         self.valid = np.zeros((S, L), dtype=bool)     # slot starts a transition
+        # the slot's action was not the policy's (TransitionChunk.off_policy); not in _SLOT_EXTRA_BYTES, so
+        # that --replay-gb gives the capacities (and the runs) it gave before
+        self.off_policy = np.zeros((S, L), dtype=bool)
         self.count = np.zeros(S, dtype=np.int64)      # slots written per stream (logical length)
         self.rng = np.random.default_rng(seed)
         self.transitions_added = 0
 
     # ---- writing ----
-    def _write(self, streams: np.ndarray, obs: dict, action, reward, term, trunc, valid: bool) -> None:
+    def _write(self, streams: np.ndarray, obs: dict, action, reward, term, trunc, valid: bool,
+               off_policy=False) -> None:
         pos = self.count[streams] % self.L
+        self.off_policy[streams, pos] = off_policy
         for k in self.obs:
             self.obs[k][streams, pos] = obs[k]
         self.action[streams, pos] = action
@@ -186,7 +194,8 @@ class SequenceReplay:
         finals: dict[tuple[int, int], int] = {(int(t), int(e)): j for j, (t, e) in enumerate(chunk.final_index)}
         for t in range(T):
             self._write(streams, {k: chunk.obs[k][t] for k in self.obs}, chunk.action[t], chunk.reward[t],
-                        chunk.terminated[t], chunk.truncated[t], True)
+                        chunk.terminated[t], chunk.truncated[t], True,
+                        False if chunk.off_policy is None else chunk.off_policy[t])
             done = np.nonzero(np.asarray(chunk.terminated[t]) | np.asarray(chunk.truncated[t]))[0]
             if done.size:
                 js = [finals[(t, int(e))] for e in done]
@@ -227,8 +236,12 @@ class SequenceReplay:
         s = np.concatenate(starts_s)
         i = np.concatenate(starts_i)
         win = (i[:, None] + np.arange(self.n_step)[None, :]) % self.L
-        R, disc, m = n_step_returns(self.reward[s[:, None], win], self.term[s[:, None], win],
-                                    self.trunc[s[:, None], win], self.gamma)
+        trunc = self.trunc[s[:, None], win]
+        later_off = self.off_policy[s[:, None], win[:, 1:]]
+        if later_off.any():                 # stop before a later action that was not the policy's
+            trunc = trunc.copy()
+            trunc[:, :-1] |= later_off
+        R, disc, m = n_step_returns(self.reward[s[:, None], win], self.term[s[:, None], win], trunc, self.gamma)
         pos, nxt = i % self.L, (i + m) % self.L
         return {
             "obs": {k: v[s, pos] for k, v in self.obs.items()},
@@ -243,7 +256,7 @@ class SequenceReplay:
         tmp = f"{path}.tmp"
         arrays = {f"obs_{k}": v for k, v in self.obs.items()}
         arrays.update(action=self.action, reward=self.reward, term=self.term, trunc=self.trunc, valid=self.valid,
-                      count=self.count, meta=np.array([self.S, self.L, self.n_step, self.transitions_added]))
+                      off_policy=self.off_policy, count=self.count, meta=np.array([self.S, self.L, self.n_step, self.transitions_added]))
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
         os.replace(tmp, path)
@@ -257,6 +270,7 @@ class SequenceReplay:
                 self.obs[k][...] = z[f"obs_{k}"]
             for name in ("action", "reward", "term", "trunc", "valid", "count"):
                 getattr(self, name)[...] = z[name]
+            self.off_policy[...] = z["off_policy"] if "off_policy" in z.files else False   # older files: none
             self.transitions_added = added
         # the collector restarts from fresh resets: cut every stream
         self._break(np.arange(self.S))

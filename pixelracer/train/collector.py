@@ -105,10 +105,10 @@ class Collector:
         a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp * self._pedal_cars, -1.0, 1.0)
         return a
 
-    def _apply_throttle_probes(self, a: np.ndarray) -> np.ndarray:
-        """The actions with full throttle on the cars in a probe; each probe car not in one starts one with
-        chance `probe_rate`, lasting U{1..probe_steps} steps (this step included). The draws are made for
-        every car every step, so the stream does not depend on who probes."""
+    def _apply_throttle_probes(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(actions with full throttle on the cars in a probe, (E,) mask of those cars); each probe car not
+        in one starts one with chance `probe_rate`, lasting U{1..probe_steps} steps (this step included).
+        The draws are made for every car every step, so the stream does not depend on who probes."""
         start_draw = self._probe_rng.random(self.n)
         length_draw = self._probe_rng.integers(1, self.probe_steps + 1, self.n)
         start = self._probe_cars & (self._probe_left == 0) & (start_draw < self.probe_rate)
@@ -119,7 +119,7 @@ class Collector:
             a[active, 1] = 1.0
             self._probe_left[active] -= 1
             self.probe_steps_taken += int(active.sum())
-        return a
+        return a, active
 
     def collect(self, steps: int, random_actions: bool = False, demo=None) -> TransitionChunk:
         """`steps` steps of every car (steps * num_envs transitions).
@@ -134,6 +134,7 @@ class Collector:
         if self.labeller is not None:
             obs_buf[AI_ACTION_KEY] = np.empty((T, E, 2), dtype=np.float32)
         act = np.empty((T, E, 2), dtype=np.float32)
+        off = np.zeros((T, E), dtype=bool) if self.probe_rate > 0 else None   # probe actions (not the policy's)
         rew = np.empty((T, E), dtype=np.float32)
         term = np.empty((T, E), dtype=bool)
         trunc = np.empty((T, E), dtype=bool)
@@ -155,7 +156,7 @@ class Collector:
                 if self.pedal_noise > 0:
                     a = self._add_pedal_noise(a)
                 if self.probe_rate > 0:
-                    a = self._apply_throttle_probes(a)
+                    a, off[t] = self._apply_throttle_probes(a)
             nobs, r, te, tr, info = self.env.step(a)
             self.infos = info
             act[t], rew[t], term[t], trunc[t] = a, r, te, tr
@@ -190,6 +191,6 @@ class Collector:
         chunk = TransitionChunk(obs=obs_buf, action=act, reward=rew, terminated=term, truncated=trunc,
                                 final_obs=final_obs, final_index=np.array(final_index, dtype=np.int64).reshape(-1, 2),
                                 stream_ids=self.stream_ids.copy(), fresh=self.fresh,
-                                episode_returns=ep_returns, episode_lengths=ep_lengths)
+                                episode_returns=ep_returns, episode_lengths=ep_lengths, off_policy=off)
         self.fresh = False
         return chunk
