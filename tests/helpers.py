@@ -30,3 +30,15 @@ def hold_line_steer(world, gain: float = 0.05, look: float = 0.6) -> np.ndarray:
     kappa = track.curvature(st[:, S.ST_S])
     wb = world.car.params[1] + world.car.params[2]
     return np.arctan(wb * kappa) - gain * st[:, S.ST_N] - look * err_psi
+
+
+class ConstantPolicy:
+    """Acts `action` (steering, pedal) everywhere; carries an agent config like `pixelracer.agent.Policy`,
+    so a `Collector` reads its collection options (pedal noise, throttle probes) from it."""
+
+    def __init__(self, cfg, action=(0.0, 0.2)):
+        self.cfg = cfg
+        self.action = np.asarray(action, np.float32)
+
+    def act(self, obs, deterministic=False, noise=None):
+        return np.tile(self.action, (len(obs["proprio"]), 1))

@@ -8,17 +8,9 @@ from pixelracer.env import EnvConfig, RacingVectorEnv
 from pixelracer.train import TrainConfig
 from pixelracer.train.collector import Collector
 
+from helpers import ConstantPolicy
+
 OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
-
-
-class ConstantPolicy:
-    """Acts (0, 0.2) everywhere; carries an agent config like `pixelracer.agent.Policy`."""
-
-    def __init__(self, cfg: AgentConfig):
-        self.cfg = cfg
-
-    def act(self, obs, deterministic=False, noise=None):
-        return np.tile(np.array([0.0, 0.2], np.float32), (len(obs["proprio"]), 1))
 
 
 def _collect(pedal_noise: float, rho: float = 0.9, steps: int = 150, seed: int = 0) -> np.ndarray:

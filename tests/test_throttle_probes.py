@@ -7,17 +7,9 @@ from pixelracer.env import EnvConfig, RacingVectorEnv
 from pixelracer.train import TrainConfig
 from pixelracer.train.collector import Collector
 
+from helpers import ConstantPolicy
+
 OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
-
-
-class ConstantPolicy:
-    """Acts (0.1, 0.2) everywhere; carries an agent config like `pixelracer.agent.Policy`."""
-
-    def __init__(self, cfg: AgentConfig):
-        self.cfg = cfg
-
-    def act(self, obs, deterministic=False, noise=None):
-        return np.tile(np.array([0.1, 0.2], np.float32), (len(obs["proprio"]), 1))
 
 
 def _collect(steps: int = 200, seed: int = 0, **probe) -> tuple[np.ndarray, Collector]:
@@ -28,7 +20,7 @@ def _collect(steps: int = 200, seed: int = 0, **probe) -> tuple[np.ndarray, Coll
 def _chunk(steps: int = 200, seed: int = 0, **probe):
     env = RacingVectorEnv(8, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
     cfg = AgentConfig.from_preset("compact", "privileged", **probe)
-    collector = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=seed)
+    collector = Collector(env, ConstantPolicy(cfg, (0.1, 0.2)), ("proprio", "course"), seed=seed)
     return collector.collect(steps), collector
 
 
