@@ -5,6 +5,7 @@ students for the same number of gradient steps: one with the teacher (the teache
 critics, its actions distilled into the student's actor), one without (the built-in AI's warm-up,
 the recipe otherwise unchanged). The student with the teacher must drive clearly further in 30 s.
 """
+import json
 import time
 
 from pathlib import Path
@@ -311,3 +312,28 @@ def test_vision_student_of_a_vision_teacher_trains_and_a_privileged_one_is_refus
     with pytest.raises(ValueError, match="another camera image.*grayscale"):
         train(TrainConfig(**common, agent="vision", teacher=ck, env_options='{"grayscale": true}',
                           out=str(tmp_path / "grey")))
+
+
+def test_exported_teacher_file_starts_a_student_and_a_policy_only_file_is_refused(tmp_path, capsys):
+    """`pixelracer export --with-critics` keeps what a teacher needs (its actor and critics), so a student
+    starts from the shipped file alone; a policy-only export has no critics to start from, and says so."""
+    from pixelracer.cli import main
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=3, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False, agent="privileged")
+    ck = train(TrainConfig(**common, out=str(tmp_path / "teacher")))["checkpoint"]
+    teacher_file, policy_file = tmp_path / "teacher_file.pt", tmp_path / "policy_file.pt"
+    assert main(["export", "--checkpoint", ck, "--out", str(teacher_file), "--with-critics", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["kept"] == ["actor", "avg_actor", "critics", "target_critics"]
+    assert main(["export", "--checkpoint", ck, "--out", str(policy_file)]) == 0
+    saved = torch.load(teacher_file, map_location="cpu", weights_only=False)
+    assert saved["reason"] == "teacher" and "actor_opt" not in saved["learner"]
+    student = with_recipe(dict(common, recipe="teacher-student", agent="vision", teacher=str(teacher_file), seed=1,
+                               critic_layer_norm=False, out=str(tmp_path / "student")))
+    s = torch.load(train(student)["checkpoint"], map_location="cpu", weights_only=False)["learner"]
+    gaps = [float((a - b).abs().max()) for a, b in zip(saved["learner"]["critics"].values(), s["critics"].values())]
+    assert s["grad_steps"] == 3 and max(gaps) < 0.05, f"the critics did not start from the teacher file's: {max(gaps)}"
+    with pytest.raises(ValueError, match="holds no critics.*--with-critics"):
+        train(TrainConfig(**dict(common, agent="vision"), teacher=str(policy_file), out=str(tmp_path / "refused")))
+    assert main(["export", "--checkpoint", str(policy_file), "--out", str(tmp_path / "again.pt"), "--with-critics"]) == 2
+    assert "holds no critics" in capsys.readouterr().err

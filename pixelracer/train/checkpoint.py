@@ -76,21 +76,28 @@ def env_config_from_checkpoint(ck: dict):
 
 
 POLICY_KEYS = ("actor", "avg_actor")
+CRITIC_STATE_KEYS = ("critics", "target_critics")
 
 
-def export_policy(checkpoint: str, out: str) -> dict:
+def export_policy(checkpoint: str, out: str, with_critics: bool = False) -> dict:
     """Write a policy-only copy of `checkpoint` to `out` (atomically): the actor and the averaged actor,
     with the agent config, observation shapes, proprio names, env config, resolved run config and the
     run's counters, but no critics, optimisers or replay. `pixelracer eval`, `video` and the analysis
-    commands load it like any checkpoint. Returns a summary (sizes, what was kept)."""
+    commands load it like any checkpoint. with_critics: keep the critics and target critics too (a
+    teacher file: `pixelracer train --teacher FILE` starts a student's critics from them). Returns a
+    summary (sizes, what was kept)."""
     ck = load_checkpoint(checkpoint)
-    learner = {k: v for k, v in ck["learner"].items() if k in POLICY_KEYS}
+    keys = POLICY_KEYS + (CRITIC_STATE_KEYS if with_critics else ())
+    if with_critics and not all(k in ck["learner"] for k in CRITIC_STATE_KEYS):
+        raise ValueError(f"{checkpoint!r} holds no critics (a policy-only export?): export a training "
+                         f"checkpoint (last.pt, best.pt) to keep them")
+    learner = {k: v for k, v in ck["learner"].items() if k in keys}
     state = dict(ck.get("train_state", {}))
     history = state.pop("history", [])
     state["last_eval"] = history[-1] if history else None
     payload = {"learner": learner, "agent_config": ck["agent_config"], "obs_shapes": ck["obs_shapes"],
                "proprio_names": ck.get("proprio_names"), "env_config": ck["env_config"],
-               "config": ck.get("config"), "train_state": state, "reason": "policy",
+               "config": ck.get("config"), "train_state": state, "reason": "teacher" if with_critics else "policy",
                "exported_from": os.path.abspath(checkpoint)}
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     atomic_torch_save(payload, out)
