@@ -196,3 +196,24 @@ def test_critic_hidden_option_reaches_the_agent():
     for bad in ("512,x", "512,0", ""):
         with pytest.raises(ValueError, match="critic_hidden"):
             TrainConfig(critic_hidden=bad)
+
+
+def test_n_step_option_reaches_the_learner_and_the_replay(tmp_path, capsys, monkeypatch):
+    """--n-step sets the critics' return window: the agent's config, and the replay the loop builds."""
+    from pixelracer.agent import replay as replay_module
+    assert TrainConfig(n_step=20).agent_config().n_step == 20
+    assert TrainConfig().agent_config().n_step == 7                           # the paper's
+    built = []
+    original = replay_module.SequenceReplay.__init__
+
+    def recording_init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        built.append(self.n_step)
+    monkeypatch.setattr(replay_module.SequenceReplay, "__init__", recording_init)
+    cfg = TrainConfig(**OVAL, agent="privileged", n_step=3, epochs=1, grad_steps_per_epoch=2, warmup_steps=60,
+                      num_envs=2, batch_size=16, eval_laps=0, threads=1, replay_capacity=5000, progress=False,
+                      out=str(tmp_path / "run"))
+    ck = load_checkpoint(train(cfg)["checkpoint"])
+    assert ck["agent_config"]["n_step"] == 3 and built == [3]
+    assert main(["train", "--n-step", "0", "--out", str(tmp_path / "bad")]) == 2
+    assert "n_step must be >= 1 control step, got 0" in capsys.readouterr().err

@@ -103,22 +103,29 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("checkpoint", help="a training checkpoint (with critics)")
     ap.add_argument("--out", help="write the results as JSON here")
+    ap.add_argument("--branch-m", default=",".join(f"{m:g}" for m in BRANCH_M),
+                    help="comma-separated distances from the line where the lap is branched (default %(default)s)")
+    ap.add_argument("--full-s", default=",".join(f"{t:g}" for t in FULL_S),
+                    help="comma-separated seconds of full throttle in each branch (default %(default)s)")
+    ap.add_argument("--section-m", type=float, default=100.0, help="length of the lap's sections (default 100)")
     args = ap.parse_args()
+    branch_m = [float(x) for x in args.branch_m.split(",")]
+    full_s = [float(x) for x in args.full_s.split(",")]
     torch.set_num_threads(1)
     from pixelracer.train.checkpoint import policy_from_checkpoint
     ck = load_checkpoint(args.checkpoint)
     if "critics" not in ck["learner"]:
         raise SystemExit(f"{args.checkpoint}: no critics in this file (an exported policy); give a training checkpoint")
     policy, _ = policy_from_checkpoint(args.checkpoint)
-    lap = critic_along_lap(ck)
-    branches = [branch_returns(ck, policy, m, t) for m in BRANCH_M for t in FULL_S]
+    lap = critic_along_lap(ck, args.section_m)
+    branches = [branch_returns(ck, policy, m, t) for m in branch_m for t in full_s]
     print(f"lap {lap['lap_times_s']} valid {lap['lap_valid']}")
     print(f"{'from_m':>7} {'km/h':>6} {'actor':>6} {'best(min)':>9} {'best(avg)':>9} {'Q gap':>6}")
     for s in lap["sections"]:
         print(f"{s['from_m']:7.0f} {s['speed_kmh']:6.0f} {s['actor_pedal']:6.2f} {s['best_pedal_lower_critic']:9.2f} "
               f"{s['best_pedal_critic_average']:9.2f} {s['q_gap']:6.1f}")
     for b in branches:
-        print(f"branch at {b['branch_m']:.0f} m, full throttle {b['full_throttle_s']:.0f} s: discounted return "
+        print(f"branch at {b['branch_m']:.0f} m, full throttle {b['full_throttle_s']:g} s: discounted return "
               f"{b['discounted_return']:.1f}, progress in 20 s {b['progress_20s_m']:.1f} m")
     if args.out:
         with open(args.out, "w") as f:

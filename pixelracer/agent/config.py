@@ -119,8 +119,10 @@ class AgentConfig:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma}")
-        if self.n_step < 1 or self.n_quantiles < 1:
-            raise ValueError("n_step and n_quantiles must be >= 1")
+        if self.n_step < 1:
+            raise ValueError(f"n_step must be >= 1 control step, got {self.n_step}")
+        if self.n_quantiles < 1:
+            raise ValueError(f"n_quantiles must be >= 1, got {self.n_quantiles}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"tau must lie in (0, 1], got {self.tau}")
         if not 0.0 < self.std_min < self.std_max:

@@ -103,6 +103,9 @@ class TrainConfig:
     throttle_probe_steps: int | None = _f(None, "the longest throttle probe, in control steps (default 30: 3 s)")
     throttle_probe_share: float | None = _f(None, "the share of the cars that probe: the last round(share x cars) "
                                                   "(default 1: all)")
+    n_step: int | None = _f(None, "the critics' n-step returns: rewards summed over this many control steps before "
+                                  "the bootstrap (default 7, the paper's; longer windows lean less on the "
+                                  "critics' own estimate of states the replay rarely holds)")
     actor_q: str | None = _f(None, "how the actor's loss combines the twin critics: min (SAC's and the paper's, "
                                    "the default) or mean (less pessimism where the critics disagree)",
                              choices=ACTOR_Q)
@@ -359,6 +362,7 @@ class TrainConfig:
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps, actor_q=self.actor_q, target_q=self.target_q,
+                                       n_step=self.n_step,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
                                        pedal_noise_share=self.pedal_noise_share,
                                        throttle_probe_rate=self.throttle_probe_rate,
