@@ -41,13 +41,15 @@ def _learner(ck: dict) -> QRSAC:
     return learner
 
 
-def _actor(learner: QRSAC):
-    return learner.avg_actor if learner.avg_actor is not None else learner.actor
+def _actor(learner: QRSAC, weights: str = "average"):
+    if weights == "current" or learner.avg_actor is None:
+        return learner.actor
+    return learner.avg_actor
 
 
-def critic_along_lap(ck: dict, section_m: float = 100.0) -> dict:
+def critic_along_lap(ck: dict, section_m: float = 100.0, weights: str = "average") -> dict:
     learner = _learner(ck)
-    actor = _actor(learner)
+    actor = _actor(learner, weights)
     env, obs, info, run_up = _lap_env(ck)
     rows = []
     for _ in range(3000):
@@ -107,6 +109,8 @@ def main() -> None:
                     help="comma-separated distances from the line where the lap is branched (default %(default)s)")
     ap.add_argument("--full-s", default=",".join(f"{t:g}" for t in FULL_S),
                     help="comma-separated seconds of full throttle in each branch (default %(default)s)")
+    ap.add_argument("--weights", choices=("average", "current"), default="average",
+                    help="drive the averaged actor (the evaluations', default) or the actor as last trained")
     ap.add_argument("--section-m", type=float, default=100.0, help="length of the lap's sections (default 100)")
     args = ap.parse_args()
     branch_m = [float(x) for x in args.branch_m.split(",")]
@@ -116,8 +120,8 @@ def main() -> None:
     ck = load_checkpoint(args.checkpoint)
     if "critics" not in ck["learner"]:
         raise SystemExit(f"{args.checkpoint}: no critics in this file (an exported policy); give a training checkpoint")
-    policy, _ = policy_from_checkpoint(args.checkpoint)
-    lap = critic_along_lap(ck, args.section_m)
+    policy, _ = policy_from_checkpoint(args.checkpoint, weights=args.weights)
+    lap = critic_along_lap(ck, args.section_m, args.weights)
     branches = [branch_returns(ck, policy, m, t) for m in branch_m for t in full_s]
     print(f"lap {lap['lap_times_s']} valid {lap['lap_valid']}")
     print(f"{'from_m':>7} {'km/h':>6} {'actor':>6} {'best(min)':>9} {'best(avg)':>9} {'Q gap':>6}")
@@ -129,7 +133,7 @@ def main() -> None:
               f"{b['discounted_return']:.1f}, progress in 20 s {b['progress_20s_m']:.1f} m")
     if args.out:
         with open(args.out, "w") as f:
-            json.dump({"checkpoint": args.checkpoint, "lap": lap, "branches": branches}, f, indent=1)
+            json.dump({"checkpoint": args.checkpoint, "weights": args.weights, "lap": lap, "branches": branches}, f, indent=1)
 
 
 if __name__ == "__main__":
