@@ -401,9 +401,9 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
     teacher, the same camera image), and see observations of the same shapes."""
     from ..agent import AgentConfig
     from ..agent.qrsac import build_actor
-    from .checkpoint import env_config_from_checkpoint, policy_from_checkpoint
+    from .checkpoint import CRITIC_STATE_KEYS, env_config_from_checkpoint, policy_from_checkpoint
     policy, ck = policy_from_checkpoint(path)
-    if not all(k in ck["learner"] for k in ("critics", "target_critics")):
+    if not all(k in ck["learner"] for k in CRITIC_STATE_KEYS):
         raise ValueError(f"--teacher {path!r} holds no critics (a policy-only export), and a teacher's critics start "
                          f"the student's: pass its training checkpoint, or a file of `pixelracer export --with-critics`")
     tcfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
