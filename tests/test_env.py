@@ -138,6 +138,36 @@ def test_wall_penalty_when_hitting_the_wall():
     assert min(walls) < 0 and info["wall_time"] > 0
 
 
+def test_body_wall_clearance_is_the_nearest_corner_to_the_wall():
+    env = oval_env(image=False)
+    track = env.core.track
+    wall_l, _ = track.walls(20.0)
+    half_w = 0.5 * float(env.core.world.car.params[8])
+    assert track.body_wall_clearance(20.0, 10.0, 0.0, 4.68, 2 * half_w) == pytest.approx(wall_l - 10.0 - half_w)
+    turned = track.body_wall_clearance(20.0, 10.0, 0.1, 4.68, 2 * half_w)   # the front corner swings out
+    assert turned == pytest.approx(wall_l - 10.0 - 2.34 * math.sin(0.1) - half_w * math.cos(0.1), abs=1e-6)
+    assert track.body_wall_clearance(20.0, -10.0, 0.0, 4.68, 2 * half_w) == pytest.approx(wall_l - 10.0 - half_w)
+
+
+@pytest.mark.parametrize("margin, penalised", [(0.0, False), (0.2, True)])
+def test_wall_margin_penalises_a_step_that_ends_near_the_wall(margin, penalised):
+    env = oval_env(image=False, reward=RewardConfig(wall_margin_m=margin))
+    wall_l, _ = env.core.track.walls(20.0)
+    half_w = 0.5 * float(env.core.world.car.params[8])
+    env.reset(seed=0, options={"s": 20.0, "offset": float(wall_l) - half_w - 0.1, "speed": 15.0})
+    assert env.core.wall_clearance()[0] == pytest.approx(0.1, abs=1e-6)
+    _, _, _, _, info = env.step(np.array([0.0, 0.0]))
+    assert info["wall_time"] == 0.0                                   # no contact: the lap stays valid
+    assert 0.0 < env.core.wall_clearance()[0] < 0.2
+    expected = -0.1 * info["speed"] if penalised else 0.0
+    assert info["reward_components"]["wall"] == pytest.approx(expected, rel=0.05)
+
+
+def test_wall_margin_out_of_range_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"wall_margin_m must lie in \[0, 2\] m, got 3"):
+        oval_env(image=False, reward=RewardConfig(wall_margin_m=3.0))
+
+
 # ---- resets and episodes ----
 def test_reset_distribution_follows_the_paper():
     env = oval_env(image=False)

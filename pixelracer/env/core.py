@@ -14,9 +14,10 @@ import numpy as np
 
 from ..sim import World
 from ..sim import state as S
+from ..sim.car import P_LEN, P_WID
 from .config import EnvConfig
 from .observation import COURSE_POINTS, build_proprio, course_points
-from .reward import RewardConfig, reward_components, total_reward
+from .reward import RewardConfig, reward_components, total_reward, wall_time_with_margin
 
 STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +-3 degrees a step
 FRAMES = 6
@@ -219,7 +220,11 @@ class RaceCore:
         self.steer_hist[:, 0] = st[:, S.ST_STEER]
         speed = self.world.speed
         progress, off, wall = st[:, S.ST_PROGRESS].copy(), st[:, S.ST_OFF_TIME].copy(), st[:, S.ST_WALL_TIME].copy()
-        comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall - self.prev["wall"],
+        wall_delta = wall - self.prev["wall"]
+        if self.cfg.reward.wall_margin_m > 0.0:
+            wall_delta = wall_time_with_margin(wall_delta, self.wall_clearance() < self.cfg.reward.wall_margin_m,
+                                               FRAMES / 60.0)
+        comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall_delta,
                                   speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
                                   self.cfg.reward)
         self.vz = (st[:, S.ST_Z] - self.prev["z"]) / (FRAMES / 60.0)
@@ -231,6 +236,14 @@ class RaceCore:
         if self.cfg.early_termination:
             terminated = self._stuck_or_wrong_way(speed, comps["progress"])
         return reward, comps, terminated, truncated & ~terminated
+
+    def wall_clearance(self) -> np.ndarray:
+        """Per car, the smallest distance (m) from its body's corners to a wall (negative: in it)."""
+        st = self.world.state
+        s = st[:, S.ST_S]
+        dpsi = st[:, S.ST_YAW] - self.track.heading(s)
+        p = self.world.car.params
+        return self.track.body_wall_clearance(s, st[:, S.ST_N], dpsi, float(p[P_LEN]), float(p[P_WID]))
 
     def _step_with_latency(self, a: np.ndarray, steer_now: np.ndarray) -> None:
         """Realtime mode: the previous action keeps acting for a sampled delay, then the new one.

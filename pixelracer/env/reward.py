@@ -22,6 +22,9 @@ class RewardConfig:
     c_d: float = 0.014        # threshold angle (rad)
     c_s: float = 182.883569   # sensitivity
     c_o: float = 0.034        # offset (rad)
+    wall_margin_m: float = 0.0
+    """> 0: the wall penalty also counts the control steps that end with the body closer than this to a
+    wall (a safety band; not in the paper, which penalises contact only: 0)"""
 
 
 def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
@@ -32,6 +35,12 @@ def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
 def off_course_penalty(off_time_delta: np.ndarray, speed: np.ndarray) -> np.ndarray:
     """r_o = -(s_o,t - s_o,t-1) |v|, s_o the total time with at least three tyres off the track."""
     return -np.asarray(off_time_delta) * np.abs(speed)
+
+
+def wall_time_with_margin(contact_time_delta: np.ndarray, near_wall: np.ndarray, step_s: float) -> np.ndarray:
+    """The wall time of a step under `wall_margin_m`: the contact time, or the whole step when the
+    step ended with the body inside the margin (whichever is longer)."""
+    return np.maximum(np.asarray(contact_time_delta, dtype=np.float64), np.where(near_wall, step_s, 0.0))
 
 
 def wall_penalty(wall_time_delta: np.ndarray, speed: np.ndarray) -> np.ndarray:

@@ -133,6 +133,22 @@ class Track:
         """Lateral offsets (m) of the left and right walls (tk.NO_WALL where there is none)."""
         return self._col(s, tk.WALL_L), self._col(s, tk.WALL_R)
 
+    def body_wall_clearance(self, s, n, dpsi, length_m: float, width_m: float) -> np.ndarray:
+        """The smallest distance (m) from a car body's four corners to a wall, per car (negative: in
+        the wall; about tk.NO_WALL where there is none), as the simulator's wall contact measures it.
+
+        s, n: the car's track position; dpsi: its yaw against the centre line's heading (rad);
+        length_m, width_m: the body's size."""
+        s, n, dpsi = (np.asarray(x, dtype=np.float64) for x in (s, n, dpsi))
+        sd, cd = np.sin(dpsi), np.cos(dpsi)
+        clearance = np.full(np.broadcast(s, n, dpsi).shape, np.inf)
+        for cx in (0.5 * length_m, -0.5 * length_m):
+            for cy in (0.5 * width_m, -0.5 * width_m):
+                n_c = n + cx * sd + cy * cd
+                wall_l, wall_r = self.walls(s + cx * cd - cy * sd)
+                clearance = np.minimum(clearance, np.minimum(wall_l - n_c, wall_r + n_c))
+        return clearance
+
     def to_world(self, s, n) -> np.ndarray:
         """World points (len, 3) of track coordinates (s, lateral offset n, + = left)."""
         s = np.asarray(s, dtype=np.float64)

@@ -54,6 +54,9 @@ class TrainConfig:
                                                        "which --w-off-course-late applies (the same switch on every "
                                                        "machine)")
     w_wall: float = _f(10.0, "reward weight of the wall-contact penalty (the paper's 10)")
+    wall_margin: float = _f(0.0, "metres: the wall penalty also counts steps that end with the body closer "
+                                 "than this to a wall (a safety band against grazing; default 0, the paper's "
+                                 "contact only; docs/env.md, 'Reward')")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed, for a 20 s episode (default 0: the paper's starts "
                                               "only; docs/env.md, 'Line starts')")
@@ -315,7 +318,7 @@ class TrainConfig:
         elif elapsed_h < self.w_off_course_late_from:
             return None
         from ..env.reward import RewardConfig
-        return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall)
+        return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall, wall_margin_m=self.wall_margin)
 
     def snapshot_step_list(self) -> list[int]:
         """--snapshot-steps as sorted gradient steps (empty: none)."""
@@ -372,7 +375,7 @@ class TrainConfig:
     def env_config(self):
         from ..env import EnvConfig
         from ..env.reward import RewardConfig
-        reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall)
+        reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall, wall_margin_m=self.wall_margin)
         extra = {} if self.line_start_share is None else {"line_start_share": self.line_start_share}
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
                          condition=self.condition, image=self.uses_image, reward=reward, **extra,
