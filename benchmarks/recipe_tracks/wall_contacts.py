@@ -10,6 +10,9 @@ track's, how far beyond the track edge its centre is (and where the wall is), it
 pedal; and, at the same place, the built-in AI's lateral offset and speed. The lap's smallest
 clearance between the body and a wall (`RaceCore.wall_clearance`) and its steps within 0.15 m of
 one are given for both drivers (how close each drives to the walls where it does not touch them).
+The lap starts from the evaluations' rolling start (`--start evaluation`, the default: what
+`pixelracer eval` drives) or from the reference lap's flying start (`--start reference`, on its
+racing line: the fourteenth session's Tokyo reports, `tokyo_ts_s0_*_wall_contacts.json`).
 """
 from __future__ import annotations
 
@@ -23,17 +26,17 @@ from pixelracer.reference.reference import builtin_driver, compute_reference, dr
 from pixelracer.sim import state as S
 from pixelracer.train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
 from pixelracer.env import RacingEnv
+from pixelracer.env.flying_lap import FlyingStart
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def drive_lap(env: RacingEnv, ref, act) -> dict:
-    """One timed lap from the reference's flying start: per control step s, n, speed, yaw error,
-    steering, pedal and wall contact (arrays)."""
-    start = ref.flying_start()
-    obs, info = env.reset(seed=0, options={"s": ref.track.length - start.run_up_m, "offset": start.offset,
+def drive_lap(env: RacingEnv, start: FlyingStart, act) -> dict:
+    """One timed lap from `start`: per control step s, n, speed, yaw error, steering, pedal and
+    wall contact (arrays)."""
+    obs, info = env.reset(seed=0, options={"s": env.core.track.length - start.run_up_m, "offset": start.offset,
                                            "speed": start.speed, "heading_offset": start.heading_offset})
     if hasattr(act, "reset"):
         act.reset(obs, info)
@@ -48,6 +51,9 @@ def drive_lap(env: RacingEnv, ref, act) -> dict:
         if info.get("current_lap_time") is not None:
             rows.append((st[S.ST_S], st[S.ST_N], info["speed"], st[S.ST_YAW], st[S.ST_STEER], a[1],
                          st[S.ST_IN_WALL], st[S.ST_TYRES_OFF], env.core.wall_clearance()[0]))
+    if not rows:
+        raise SystemExit(f"the driver did not reach the line from the start {start} (it stopped or left the "
+                         "track in the run-up): no lap to report")
     r = np.array(rows)
     track = env.core.track
     heading = track.heading(r[:, 0])
@@ -106,19 +112,23 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("checkpoint")
     p.add_argument("--out", default=None, help="write the report here (JSON)")
+    p.add_argument("--start", choices=("evaluation", "reference"), default="evaluation",
+                   help="evaluation: the evaluations' rolling start (centre line, 30 m/s, as pixelracer eval); "
+                        "reference: the reference lap's flying start (its racing line's offset and speed)")
     args = p.parse_args(argv)
     policy, ck = policy_from_checkpoint(args.checkpoint)
     cfg = env_config_from_checkpoint(ck).replace(episode_seconds=600.0, line_start_share=0.0)
     names = cfg.resolved()
     ref = compute_reference(names["track"], names["car"], names["tyre"])
+    start = FlyingStart() if args.start == "evaluation" else ref.flying_start()
     env = RacingEnv(cfg)
-    pol = drive_lap(env, ref, lambda obs, info: policy.act({k: v[None] for k, v in obs.items()}, True)[0])
+    pol = drive_lap(env, start, lambda obs, info: policy.act({k: v[None] for k, v in obs.items()}, True)[0])
     ai_env = RacingEnv(cfg.replace(image=False))
-    ai = drive_lap(ai_env, ref, builtin_driver(ref, driver_config_for(cfg.scenario), ai_env.proprio_names))
+    ai = drive_lap(ai_env, start, builtin_driver(ref, driver_config_for(cfg.scenario), ai_env.proprio_names))
     track = env.core.track
     over, _, _ = beyond_edge(track, pol["s"], pol["n"])
     ai_over, _, _ = beyond_edge(track, ai["s"], ai["n"])
-    report = {"checkpoint": args.checkpoint, "track": names["track"],
+    report = {"checkpoint": args.checkpoint, "track": names["track"], "start": args.start,
               "policy_lap_steps": int(len(pol["s"])), "ai_lap_steps": int(len(ai["s"])),
               "policy_wall_steps": int(pol["in_wall"].sum()), "ai_wall_steps": int(ai["in_wall"].sum()),
               "policy_max_beyond_edge_m": round(float(over.max()), 3), "ai_max_beyond_edge_m": round(float(ai_over.max()), 3),
