@@ -26,7 +26,7 @@ from pixelracer.reference.reference import builtin_driver, compute_reference, dr
 from pixelracer.sim import state as S
 from pixelracer.train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
 from pixelracer.env import RacingEnv
-from pixelracer.env.flying_lap import FlyingStart
+from pixelracer.env.flying_lap import FlyingLapProtocol, FlyingStart
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> dict:
     cfg = env_config_from_checkpoint(ck).replace(episode_seconds=600.0, line_start_share=0.0)
     names = cfg.resolved()
     ref = compute_reference(names["track"], names["car"], names["tyre"])
-    start = FlyingStart() if args.start == "evaluation" else ref.flying_start()
+    start = FlyingLapProtocol().start if args.start == "evaluation" else ref.flying_start()
     env = RacingEnv(cfg)
     pol = drive_lap(env, start, lambda obs, info: policy.act({k: v[None] for k, v in obs.items()}, True)[0])
     ai_env = RacingEnv(cfg.replace(image=False))
