@@ -277,6 +277,17 @@ def test_teacher_with_another_course_view_is_refused(tmp_path):
         train(TrainConfig(**common, agent="vision", teacher=ck, out=str(tmp_path / "student")))
 
 
+def test_teacher_with_another_discount_is_refused(tmp_path):
+    """The student's critics start from the teacher's, which value the teacher's discounted return."""
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=2, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False)
+    ck = train(TrainConfig(**common, agent="privileged", gamma=0.98, out=str(tmp_path / "teacher")))["checkpoint"]
+    assert torch.load(ck, map_location="cpu", weights_only=False)["agent_config"]["gamma"] == 0.98
+    with pytest.raises(ValueError, match="gamma 0.98, this run has 0.9896.*--gamma 0.98"):
+        train(TrainConfig(**common, agent="vision", teacher=ck, out=str(tmp_path / "student")))
+
+
 def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):
     """Another generation of the same agent: a fresh privileged actor distilled from a privileged teacher,
     its critics starting from the teacher's (a student of another seed, so not by chance)."""

@@ -217,3 +217,11 @@ def test_n_step_option_reaches_the_learner_and_the_replay(tmp_path, capsys, monk
     assert ck["agent_config"]["n_step"] == 3 and built == [3]
     assert main(["train", "--n-step", "0", "--out", str(tmp_path / "bad")]) == 2
     assert "n_step must be >= 1 control step, got 0" in capsys.readouterr().err
+
+
+def test_gamma_option_reaches_the_learner(capsys, tmp_path):
+    """--gamma sets the discount of the agent's config; outside (0, 1] it is a clear error."""
+    assert TrainConfig(gamma=0.98).agent_config().gamma == 0.98
+    assert TrainConfig().agent_config().gamma == 0.9896                       # the paper's
+    assert main(["train", "--gamma", "1.5", "--out", str(tmp_path / "bad")]) == 2
+    assert "gamma must lie in (0, 1], got 1.5" in capsys.readouterr().err

@@ -106,6 +106,9 @@ class TrainConfig:
     throttle_probe_steps: int | None = _f(None, "the longest throttle probe, in control steps (default 30: 3 s)")
     throttle_probe_share: float | None = _f(None, "the share of the cars that probe: the last round(share x cars) "
                                                   "(default 1: all)")
+    gamma: float | None = _f(None, "the discount per control step (default 0.9896, the paper's: a horizon of about "
+                                   "9.6 s at 10 Hz; lower values weigh the next seconds more and carry less of the "
+                                   "critics' own estimate through the bootstrap)")
     n_step: int | None = _f(None, "the critics' n-step returns: rewards summed over this many control steps before "
                                   "the bootstrap (default 7, the paper's; longer windows lean less on the "
                                   "critics' own estimate of states the replay rarely holds)")
@@ -365,7 +368,7 @@ class TrainConfig:
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps, actor_q=self.actor_q, target_q=self.target_q,
-                                       n_step=self.n_step,
+                                       n_step=self.n_step, gamma=self.gamma,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
                                        pedal_noise_share=self.pedal_noise_share,
                                        throttle_probe_rate=self.throttle_probe_rate,

@@ -176,6 +176,7 @@ def train(cfg: TrainConfig) -> dict:
     source = cfg.branch_from or cfg.out
     teacher = load_teacher(cfg.teacher, env_cfg, obs_shapes) if cfg.teacher else None
     if teacher is not None:
+        check_teacher_discount(cfg.teacher, teacher["agent_config"], agent_cfg)
         learner.set_teacher(teacher["actor"])
         if not continuing:
             learner.init_critics_from(teacher["learner"])
@@ -441,7 +442,16 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
                              f"{tuple(obs_shapes[k])}")
     actor = build_actor(tcfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"))
     actor.load_state_dict(ck["learner"]["avg_actor" if policy.weights == "average" else "actor"])
-    return {"actor": actor, "policy": policy, "learner": ck["learner"], "path": path}
+    return {"actor": actor, "policy": policy, "learner": ck["learner"], "path": path, "agent_config": tcfg}
+
+
+def check_teacher_discount(path: str, teacher_cfg, agent_cfg) -> None:
+    """The student's critics start from the teacher's, which value the teacher's discounted return:
+    a student with another discount would start from critics of another quantity."""
+    if float(teacher_cfg.gamma) != float(agent_cfg.gamma):
+        raise ValueError(f"--teacher {path!r} was trained with gamma {teacher_cfg.gamma}, this run has "
+                         f"{agent_cfg.gamma}: the student's critics start from the teacher's, which value that "
+                         f"discount; pass --gamma {teacher_cfg.gamma}")
 
 
 def is_new_best(state: dict, entry: dict) -> bool:
