@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from pixelracer.analysis.compare import LapTrace, distance_grid, gap_traces, segment_times
+from pixelracer.analysis.compare import LapTrace, distance_grid, gap_traces, lap_from_flying, segment_times
+from pixelracer.env.flying_lap import FlyingLapResult
 from pixelracer.cli import main
 
 torch.set_num_threads(1)
@@ -49,6 +50,23 @@ def test_incomplete_lap_has_no_time_past_its_reach():
     assert t[:3] == pytest.approx([0.0, 4.0, 7.98]) and np.isnan(t[3])
 
 
+def test_time_with_two_tyres_off_counts_the_timed_lap_only():
+    """A run-up of 10 steps, then a 100 m lap of 20 steps: 3 steps of the lap with two tyres off (and 4 of
+    the run-up, which do not count), 2 with one."""
+    s = np.r_[np.linspace(60.0, 99.0, 10), np.linspace(1.0, 99.0, 20)]
+    tyres = np.zeros(30, dtype=int)
+    tyres[[2, 3, 4, 5]] = 2                       # in the run-up
+    tyres[[12, 13]] = 1
+    tyres[[15, 16]] = 2
+    tyres[20] = 3
+    trace = {"t": 0.1 * np.arange(1, 31), "s": s, "n": np.zeros(30), "speed": np.full(30, 50.0), "x": s,
+             "y": np.zeros(30), "lap": np.r_[np.zeros(29, dtype=int), 1], "tyres_off": tyres}
+    res = FlyingLapResult(lap_times=[2.0], valid=[True], sector_times=[[]], off_course_s=[0.0], wall_s=[0.0],
+                          completed=True, elapsed_s=3.0, trace=trace, stop={"reason": "laps done"})
+    lap = lap_from_flying(res, 100.0, "x", "checkpoint")
+    assert lap.meta["two_tyres_off_s"] == pytest.approx(0.3)
+
+
 def test_builtin_ai_against_the_reference_on_the_oval(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "--builtin", "--reference", *ORACLE, "--out", str(out), "--json"]) == 0
@@ -58,6 +76,7 @@ def test_builtin_ai_against_the_reference_on_the_oval(tmp_path, capsys):
     ai, ref = data["drivers"]
     assert (ai["label"], ref["label"]) == ("built-in AI", "reference lap") and data["first_driver"] == "built-in AI"
     assert ai["valid"] and ref["valid"] and ai["lap_s"] > ref["lap_s"] > 15.0
+    assert ai["two_tyres_off_s"] is not None and 0.0 <= ai["two_tyres_off_s"] <= ai["lap_s"]
     assert ref["lap_s"] == pytest.approx(data["reference_lap_s"], abs=1e-3)
     gap = np.array(data["traces"]["reference lap"]["gap_s"], dtype=float)
     grid = np.array(data["grid"]["distance_m"])

@@ -8,7 +8,8 @@ from scipy import stats
 
 import pixelracer  # noqa: F401  (registers the ids)
 from pixelracer.env import EnvConfig, RacingEnv, RacingVectorEnv
-from pixelracer.env.reward import RewardConfig, steer_change_penalty, steer_history_penalty, total_reward
+from pixelracer.env.reward import (RewardConfig, steer_change_penalty, steer_history_penalty, total_reward,
+                                   tyres_off_penalty)
 
 OVAL = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear")
 
@@ -126,6 +127,31 @@ def test_off_course_penalty_is_time_off_times_speed():
     assert info["tyres_off"] == 4
     assert c["off_course"] == pytest.approx(-0.1 * info["speed"], rel=0.01)
     assert r == pytest.approx(c["progress"] + 10 * c["off_course"], rel=1e-6)
+
+
+def test_tyres_off_penalty_known_values():
+    r = tyres_off_penalty(np.array([0, 1, 2, 4]), np.array([60.0, 60.0, -60.0, 10.0]), 0.1)
+    assert r == pytest.approx([0.0, -1.5, -3.0, -1.0])
+    comps = {"progress": np.array([6.0]), "off_course": np.array([0.0]), "wall": np.array([0.0]),
+             "steer_change": np.array([0.0]), "steer_history": np.array([0.0]), "tyres_off": np.array([-3.0])}
+    assert total_reward(comps)[0] == pytest.approx(6.0)                    # the paper's weights: 0
+    assert total_reward(comps, RewardConfig(w_tyres_off=0.5))[0] == pytest.approx(4.5)
+
+
+@pytest.mark.parametrize("weight", [0.0, 1.0])
+def test_two_tyres_on_the_grass_cost_only_with_the_tyres_off_weight(weight):
+    env = oval_env(image=False, reward=RewardConfig(w_tyres_off=weight))
+    env.reset(seed=0, options={"s": 20.0, "offset": 6.0, "speed": 30.0})   # the left wheels on the grass
+    _, r, _, _, info = env.step(np.array([0.0, 0.5]))
+    c = info["reward_components"]
+    assert info["tyres_off"] == 2 and c["off_course"] == 0.0               # two tyres: no r_o, a valid lap
+    assert c["tyres_off"] == pytest.approx(-0.1 * info["speed"] * 2 / 4)
+    assert r == pytest.approx(c["progress"] + weight * c["tyres_off"])
+
+
+def test_tyres_off_weight_out_of_range_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"w_tyres_off must lie in \[0, 100\], got -1"):
+        oval_env(image=False, reward=RewardConfig(w_tyres_off=-1.0))
 
 
 def test_wall_penalty_when_hitting_the_wall():

@@ -35,7 +35,8 @@ def test_line_start_episodes_are_truncated_at_their_own_length():
         _, _, term, trunc, infos = env.step(np.tile([0.0, 0.3], (8, 1)))
     assert np.array_equal(trunc, short) and not term.any()
     # cars that ended and cars that did not in one step: every info keeps its reward components
-    assert set(infos["reward_components"]) == {"progress", "off_course", "wall", "steer_change", "steer_history"}
+    assert set(infos["reward_components"]) == {"progress", "off_course", "wall", "steer_change", "steer_history",
+                                                  "tyres_off"}
 
 
 def test_share_zero_keeps_the_papers_starts_and_their_random_stream():

@@ -76,3 +76,12 @@ def test_the_loop_switches_the_collection_weight(tmp_path):
 def test_the_loop_switches_at_the_given_gradient_step(tmp_path):
     (switch,) = _weight_switches(tmp_path, grad_steps_per_epoch=12, utd=0.25, w_off_course_late_from_step=6)
     assert switch.value == 30.0 and 6 <= switch.step < 12     # at the first chunk from step 6 (4 steps a chunk)
+
+
+def test_tyres_off_weight_reaches_the_env_and_survives_the_late_switch():
+    cfg = TrainConfig(**OVAL, agent="privileged", hours=2.0, w_tyres_off=1.5, wall_margin=0.1,
+                      w_off_course_late=25.0, w_off_course_late_from=1.0)
+    assert cfg.env_config().reward == RewardConfig(w_tyres_off=1.5, wall_margin_m=0.1)
+    assert cfg.reward_at(1.0) == RewardConfig(w_off_course=25.0, w_tyres_off=1.5, wall_margin_m=0.1)
+    with pytest.raises(ValueError, match="w_tyres_off must lie in"):
+        TrainConfig(**OVAL, agent="privileged", w_tyres_off=-2.0).env_config()

@@ -288,6 +288,17 @@ def test_teacher_with_another_discount_is_refused(tmp_path):
         train(TrainConfig(**common, agent="vision", teacher=ck, out=str(tmp_path / "student")))
 
 
+def test_teacher_with_another_tyres_off_weight_is_refused(tmp_path):
+    """Likewise for the reward: the teacher's critics value its own reward's return."""
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=2, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False)
+    ck = train(TrainConfig(**common, agent="privileged", w_tyres_off=1.0, out=str(tmp_path / "teacher")))["checkpoint"]
+    with pytest.raises(ValueError, match="--w-tyres-off 1.0, this run has 0.0.*pass --w-tyres-off 1.0"):
+        train(TrainConfig(**common, agent="privileged", teacher=ck, out=str(tmp_path / "student")))
+    train(TrainConfig(**common, agent="privileged", teacher=ck, w_tyres_off=1.0, out=str(tmp_path / "student2")))
+
+
 def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):
     """Another generation of the same agent: a fresh privileged actor distilled from a privileged teacher,
     its critics starting from the teacher's (a student of another seed, so not by chance)."""

@@ -32,6 +32,7 @@ from .checkpoint_eval import atomic_write_json, prepare_out_dir
 COMPARE_JSON = "compare.json"
 COMPARE_PLOT = "compare.png"
 GRID_STEP_M = 5.0
+STEP_S = 0.1          # a control step
 DRIVER_KINDS = ("checkpoint", "builtin", "reference", "lap")
 
 
@@ -138,6 +139,8 @@ def lap_from_flying(result, length: float, label: str, kind: str, meta: dict | N
     m.update({"off_course_s": (result.off_course_s[k] if result.lap_times else None),
               "wall_s": (result.wall_s[k] if result.lap_times else None),
               "laps_driven": [round(float(x), 3) for x in result.lap_times],
+              "two_tyres_off_s": (round(STEP_S * int((np.asarray(tr["tyres_off"])[sel] >= 2).sum()), 1)
+                                  if "tyres_off" in tr and len(sel) else None),
               "stop": result.stop.get("reason")})
     return LapTrace(label, kind, d[keep], t, cols["speed"], cols["x"], cols["y"], lap_s, valid, length, m)
 

@@ -93,7 +93,9 @@ def run(args: argparse.Namespace) -> int:
     for d in report["drivers"]:
         lap = f"{d['lap_s']:.3f} s" if d["lap_s"] is not None else "no lap"
         gap = "" if d["gap_to_first_s"] is None or d is report["drivers"][0] else f"  gap {d['gap_to_first_s']:+.3f} s"
-        print(f"  {d['label']:<28} {lap}{'' if d['valid'] else ' (invalid)'}{gap}")
+        grass = d.get("two_tyres_off_s")
+        grass = f"  {grass:.1f} s with two or more tyres off" if grass else ""
+        print(f"  {d['label']:<28} {lap}{'' if d['valid'] else ' (invalid)'}{gap}{grass}")
         for what in ("most_gained", "most_lost"):
             if d[what]:
                 print(f"      {what.replace('_', ' ')}: " + ", ".join(f"{x['segment']} {x['delta_s']:+.3f} s" for x in d[what]))

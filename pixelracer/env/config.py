@@ -95,6 +95,8 @@ class EnvConfig:
             raise ValueError(f"episode_seconds must be >= 0.1, got {self.episode_seconds}")
         if not 0.0 <= self.reward.wall_margin_m <= 2.0:
             raise ValueError(f"reward.wall_margin_m must lie in [0, 2] m, got {self.reward.wall_margin_m}")
+        if not 0.0 <= self.reward.w_tyres_off <= 100.0:
+            raise ValueError(f"reward.w_tyres_off must lie in [0, 100], got {self.reward.w_tyres_off}")
         lo, hi = self.latency_frames
         if not 0 <= lo <= hi <= 6:
             raise ValueError(f"latency_frames must be (lo, hi) with 0 <= lo <= hi <= 6 frames (0.1 s), got {self.latency_frames}")

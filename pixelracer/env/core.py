@@ -226,7 +226,7 @@ class RaceCore:
                                                FRAMES / 60.0)
         comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall_delta,
                                   speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
-                                  self.cfg.reward)
+                                  self.cfg.reward, tyres_off=st[:, S.ST_TYRES_OFF], step_s=FRAMES / 60.0)
         self.vz = (st[:, S.ST_Z] - self.prev["z"]) / (FRAMES / 60.0)
         self.prev["progress"], self.prev["off"], self.prev["wall"] = progress, off, wall
         self.prev["z"] = st[:, S.ST_Z].copy()

@@ -226,7 +226,7 @@ class FlyingLapTimer:
         self.done = False
         self._terminated = False
         self.trace: dict[str, list] | None = (
-            {k: [] for k in ("t", "s", "n", "speed", "x", "y", "lap")} if record else None)
+            {k: [] for k in ("t", "s", "n", "speed", "x", "y", "lap", "tyres_off")} if record else None)
 
     def update(self, info: dict, terminated: bool = False, truncated: bool = False) -> bool:
         """Account one control step (its info and the env's flags); True once the run is over."""
@@ -238,7 +238,8 @@ class FlyingLapTimer:
         self.info = info
         if self.trace is not None:
             for k, v in (("t", self.t), ("s", info["s"]), ("n", info["lateral_offset"]), ("speed", info["speed"]),
-                         ("x", info["position"][0]), ("y", info["position"][1]), ("lap", info["lap_count"])):
+                         ("x", info["position"][0]), ("y", info["position"][1]), ("lap", info["lap_count"]),
+                         ("tyres_off", info["tyres_off"])):
                 self.trace[k].append(v)
         if info["lap_count"] >= self.protocol.laps:
             self.completed = self.done = True
@@ -279,7 +280,7 @@ def run_flying_laps(env, driver, protocol: FlyingLapProtocol | None = None, reco
 
     driver: `driver(obs, info) -> action` (or `policy(obs) -> action`); when it has a `reset(obs,
     info)` method it is called after the env's reset. record: keep a per-step trace (time, s,
-    lateral offset, speed, x, y). on_step(obs, info): called after the reset and every step (for
+    lateral offset, speed, x, y, lap count, tyres beyond the curbs). on_step(obs, info): called after the reset and every step (for
     video). The env's episode must be long enough (see `flying_lap_config`).
     """
     protocol = protocol or FlyingLapProtocol()

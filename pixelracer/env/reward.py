@@ -1,4 +1,5 @@
-"""The paper's reward, r = r_p + 10 r_o + 10 r_w + 3 r_s + 5 r_h, as small pure functions.
+"""The paper's reward, r = r_p + 10 r_o + 10 r_w + 3 r_s + 5 r_h, as small pure functions (and
+one term of ours, r_t for tyres off the track, weight 0 unless chosen).
 
 Each component works on arrays (one value per car) so the single and the vector env share them.
 Steering angles are the road-wheel angles in radians.
@@ -25,6 +26,8 @@ class RewardConfig:
     wall_margin_m: float = 0.0
     """> 0: the wall penalty also counts the control steps that end with the body closer than this to a
     wall (a safety band; not in the paper, which penalises contact only: 0)"""
+    w_tyres_off: float = 0.0
+    """weight of r_t, the price of tyres beyond the curbs at a step's end (not in the paper: 0)"""
 
 
 def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
@@ -35,6 +38,15 @@ def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
 def off_course_penalty(off_time_delta: np.ndarray, speed: np.ndarray) -> np.ndarray:
     """r_o = -(s_o,t - s_o,t-1) |v|, s_o the total time with at least three tyres off the track."""
     return -np.asarray(off_time_delta) * np.abs(speed)
+
+
+def tyres_off_penalty(tyres_off: np.ndarray, speed: np.ndarray, step_s: float) -> np.ndarray:
+    """r_t = -dt |v| k / 4, k the tyres beyond the curbs at the step's end (0-4), dt the step (s).
+
+    Ours, not the paper's: r_o only counts three tyres or more, so a car may run two wheels on the
+    grass for free in the reward (the lap stays valid) while the grass's drag costs it speed; this
+    term prices every tyre off at once, where the drag's cost only shows in later progress."""
+    return -float(step_s) * np.abs(np.asarray(speed, dtype=np.float64)) * np.asarray(tyres_off, dtype=np.float64) / 4.0
 
 
 def wall_time_with_margin(contact_time_delta: np.ndarray, near_wall: np.ndarray, step_s: float) -> np.ndarray:
@@ -72,16 +84,20 @@ def total_reward(components: dict[str, np.ndarray], cfg: RewardConfig = RewardCo
     """The weighted sum of the components produced by `reward_components`."""
     return (cfg.w_progress * components["progress"] + cfg.w_off_course * components["off_course"]
             + cfg.w_wall * components["wall"] + cfg.w_steer_change * components["steer_change"]
-            + cfg.w_steer_history * components["steer_history"])
+            + cfg.w_steer_history * components["steer_history"]
+            + cfg.w_tyres_off * components.get("tyres_off", 0.0))
 
 
 def reward_components(progress_delta, off_time_delta, wall_time_delta, speed, theta_t, theta_prev, theta_prev2,
-                      cfg: RewardConfig = RewardConfig()) -> dict[str, np.ndarray]:
-    """All five unweighted components, by name."""
+                      cfg: RewardConfig = RewardConfig(), tyres_off=None, step_s: float = 0.1) -> dict[str, np.ndarray]:
+    """All unweighted components, by name: the paper's five and r_t ('tyres_off'; zeros when the
+    tyre counts `tyres_off` are not given)."""
+    tyres = np.zeros_like(np.asarray(speed, dtype=np.float64)) if tyres_off is None else tyres_off
     return {
         "progress": progress_reward(progress_delta),
         "off_course": off_course_penalty(off_time_delta, speed),
         "wall": wall_penalty(wall_time_delta, speed),
         "steer_change": steer_change_penalty(theta_t, theta_prev),
         "steer_history": steer_history_penalty(theta_t, theta_prev, theta_prev2, cfg),
+        "tyres_off": tyres_off_penalty(tyres, speed, step_s),
     }

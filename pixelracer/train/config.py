@@ -57,6 +57,9 @@ class TrainConfig:
     wall_margin: float = _f(0.0, "metres: the wall penalty also counts steps that end with the body closer "
                                  "than this to a wall (a safety band against grazing; default 0, the paper's "
                                  "contact only; docs/env.md, 'Reward')")
+    w_tyres_off: float = _f(0.0, "reward weight of the tyres-off price (ours, not the paper's): per second x speed x "
+                                 "the share of the four tyres beyond the curbs at a step's end; the off-course "
+                                 "penalty counts three tyres or more only (default 0; docs/env.md, 'Tyres off')")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed, for a 20 s episode (default 0: the paper's starts "
                                               "only; docs/env.md, 'Line starts')")
@@ -321,7 +324,8 @@ class TrainConfig:
         elif elapsed_h < self.w_off_course_late_from:
             return None
         from ..env.reward import RewardConfig
-        return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall, wall_margin_m=self.wall_margin)
+        return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
+                            w_tyres_off=self.w_tyres_off)
 
     def snapshot_step_list(self) -> list[int]:
         """--snapshot-steps as sorted gradient steps (empty: none)."""
@@ -378,7 +382,8 @@ class TrainConfig:
     def env_config(self):
         from ..env import EnvConfig
         from ..env.reward import RewardConfig
-        reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall, wall_margin_m=self.wall_margin)
+        reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
+                            w_tyres_off=self.w_tyres_off)
         extra = {} if self.line_start_share is None else {"line_start_share": self.line_start_share}
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
                          condition=self.condition, image=self.uses_image, reward=reward, **extra,
