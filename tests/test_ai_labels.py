@@ -95,6 +95,24 @@ def test_actor_is_pulled_toward_the_ai_labels():
     assert "ai_label_mse" not in plain.update(batch)
 
 
+def test_steer_only_ai_labels_leave_the_pedal_alone():
+    cfg = AgentConfig.from_preset("compact", "privileged", batch_size=32, ai_label_weight=50.0,
+                                  ai_label_action="steer")
+    learner = QRSAC(cfg, {"proprio": (17,), "course": (531,)}, seed=0)
+    batch = _random_batch(np.random.default_rng(0))
+    obs = {k: torch.as_tensor(v) for k, v in batch["obs"].items()}
+    for _ in range(150):
+        m = learner.update(batch)
+    with torch.no_grad():
+        mode = learner.actor(obs).mode.numpy()
+    assert m["ai_label_mse"] < 0.01
+    assert np.abs(mode[:, 0] + 0.5).max() < 0.1              # steering on the label
+    assert np.abs(mode[:, 1] - 0.8).mean() > 0.2              # the pedal is the critics', not the label's
+    with pytest.raises(ValueError, match="ai_label_action"):
+        AgentConfig(ai_label_action="throttle")
+    assert TrainConfig(ai_label_weight=1.0, ai_label_action="steer").agent_config().ai_label_action == "steer"
+
+
 def test_ai_label_weight_schedule_and_validation():
     cfg = AgentConfig(ai_label_weight=2.0, ai_label_weight_final=0.5, ai_label_steps=100)
     assert cfg.ai_label_weight_at(0) == 2.0

@@ -14,6 +14,7 @@ PRESETS = ("paper", "compact")
 DISTRIBUTIONS = ("truncated", "tanh")
 ACTOR_Q = ("min", "mean")
 TARGET_Q = ("lower", "mean")
+AI_LABEL_ACTIONS = {"both": (0, 1), "steer": (0,), "pedal": (1,)}   # action columns the AI labels pull
 
 
 def check_choice(kind: str, value: str, allowed: tuple[str, ...]) -> None:
@@ -94,6 +95,8 @@ class AgentConfig:
                                        # at collection), actor loss + w * mean|Q| * mean((mu - a_ai)^2); 0: none
     ai_label_weight_final: float = 0.0  # ours: w falls linearly from ai_label_weight to this over ai_label_steps
     ai_label_steps: int = 0            # ours: gradient steps of that fall (0: w stays at ai_label_weight)
+    ai_label_action: str = "both"      # ours: which of the action's parts the AI labels pull: both | steer (the
+                                       # AI's line, the pedal left to QR-SAC) | pedal
     critic_hidden: tuple[int, ...] | None = None  # ours (issue 14): the critics' hidden layer widths instead of
                                        # the preset's (compact: (256, 256)); None: the preset's
     actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
@@ -110,6 +113,7 @@ class AgentConfig:
         check_choice("distribution", self.distribution, DISTRIBUTIONS)
         check_choice("actor_q", self.actor_q, ACTOR_Q)
         check_choice("target_q", self.target_q, TARGET_Q)
+        check_choice("ai_label_action", self.ai_label_action, tuple(AI_LABEL_ACTIONS))
         if self.critic_hidden is not None:
             hidden = tuple(int(h) for h in self.critic_hidden)
             if not hidden or any(h < 1 for h in hidden):

@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from . import losses as L
-from .config import AgentConfig
+from .config import AI_LABEL_ACTIONS, AgentConfig
 from .distributions import head_to_distribution, sample_with_log_prob
 from .networks import Actor, QuantileCritic, count_parameters, needed_keys
 from .replay import AI_ACTION_KEY
@@ -248,7 +248,8 @@ class QRSAC:
         ai_w = cfg.ai_label_weight_at(self.grad_steps) if AI_ACTION_KEY in obs else 0.0
         ai_mse = None
         if ai_w > 0:
-            ai_mse = L.distillation_loss(dist.mode, obs[AI_ACTION_KEY])
+            cols = list(AI_LABEL_ACTIONS[cfg.ai_label_action])
+            ai_mse = L.distillation_loss(dist.mode[:, cols], obs[AI_ACTION_KEY][:, cols])
             loss = loss + ai_w * q.detach().abs().mean() * ai_mse
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()

@@ -11,7 +11,7 @@ import math
 import os
 from dataclasses import dataclass, field, fields
 
-from ..agent.config import ACTOR_Q, DISTRIBUTIONS, PRESETS, TARGET_Q, VARIANTS, AgentConfig, check_choice
+from ..agent.config import ACTOR_Q, AI_LABEL_ACTIONS, DISTRIBUTIONS, PRESETS, TARGET_Q, VARIANTS, AgentConfig, check_choice
 
 
 WARMUP_DRIVERS = ("random", "builtin", "teacher")
@@ -95,6 +95,9 @@ class TrainConfig:
                                              "it with this weight, in units of mean|Q| (default 0: none)")
     ai_label_weight_final: float | None = _f(None, "the AI-label weight falls linearly to this (default 0)")
     ai_label_steps: int | None = _f(None, "gradient steps of that fall (default 0: the weight stays constant)")
+    ai_label_action: str | None = _f(None, "which part of the action the AI labels pull: both (the default), steer "
+                                           "(the AI's line; the pedal left to QR-SAC) or pedal",
+                                     choices=tuple(AI_LABEL_ACTIONS))
     pedal_noise: float | None = _f(None, "std of an extra AR(1) Gaussian noise on the pedal of collected actions "
                                          "(sustained throttle/brake deviations; default 0: none)")
     pedal_noise_rho: float | None = _f(None, "its step-to-step correlation (default 0.9)")
@@ -371,7 +374,8 @@ class TrainConfig:
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
-                                       ai_label_steps=self.ai_label_steps, actor_q=self.actor_q, target_q=self.target_q,
+                                       ai_label_steps=self.ai_label_steps,
+                                       ai_label_action=self.ai_label_action, actor_q=self.actor_q, target_q=self.target_q,
                                        n_step=self.n_step, gamma=self.gamma,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
                                        pedal_noise_share=self.pedal_noise_share,
