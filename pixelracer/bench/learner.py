@@ -27,6 +27,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the critics' hidden layer widths, e.g. 512,512,512 (default: the preset's)")
 
 
+# Issue 14's goals hold "on a machine where `pixelracer bench learner` gives about 18 compact gradient
+# steps/s (2 threads)"; on another machine the budgets scale by that ratio.
+REFERENCE_STEPS_PER_S = 18.0
+REFERENCE_BUDGETS_H = {"privileged": 1.5, "vision": 3.0}
+
+
+def scaled_budgets(steps_per_s: float, reference: float = REFERENCE_STEPS_PER_S) -> dict:
+    """The wall-clock budgets of the Monza goals (benchmarks/teacher_student/) on a machine whose compact
+    vision learner runs `steps_per_s` gradient steps per second: the reference budgets x reference / measured."""
+    if steps_per_s <= 0:
+        raise ValueError(f"steps_per_s must be > 0, got {steps_per_s}")
+    scale = reference / steps_per_s
+    return {"reference_steps_per_s": reference, "scale": round(scale, 3),
+            **{f"{k}_h": round(h * scale, 2) for k, h in REFERENCE_BUDGETS_H.items()}}
+
+
 def _batch(rng, batch: int, shapes: dict) -> dict:
     def obs():
         return {"image": rng.integers(0, 256, (batch, *shapes["image"]), dtype=np.uint8),
@@ -81,6 +97,8 @@ def run(args: argparse.Namespace) -> dict:
         out["compact"] = dict(by_threads[best_threads], torch_threads=best_threads)
         if len(by_threads) > 1:
             out["compact"]["by_threads"] = {str(t): r["grad_steps_per_s"] for t, r in by_threads.items()}
+        if args.agent == "vision" and args.critic_hidden is None:   # the goals' reference figure
+            out["compact"]["scaled_budgets"] = scaled_budgets(out["compact"]["grad_steps_per_s"])
     torch.set_num_threads(best_threads)
     if "paper" in presets:
         out["paper"] = dict(measure("paper", args.agent, "cpu", args.seconds, args.paper_steps, warmup=1,
