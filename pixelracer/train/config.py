@@ -61,8 +61,9 @@ class TrainConfig:
                                  "the share of the four tyres beyond the curbs at a step's end; the off-course "
                                  "penalty counts three tyres or more only (default 0; docs/env.md, 'Tyres off')")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
-                                              "of its speed, for a 20 s episode (default 0: the paper's starts "
-                                              "only; docs/env.md, 'Line starts')")
+                                              "of its speed (the 85 is --env-options "
+                                              "'{\"line_start_speed_min\": F}'), for a 20 s episode (default 0: "
+                                              "the paper's starts only; docs/env.md, 'Line starts')")
     env_options: str | None = _f(None, "JSON object of further EnvConfig fields for the training env, e.g. "
                                        "'{\"grayscale\": true, \"image_size\": 32}' (the ablation studies' "
                                        "conditions; docs/env.md lists the fields)")
