@@ -37,7 +37,15 @@ def _lap_env(ck: dict):
 def _learner(ck: dict) -> QRSAC:
     cfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
     learner = QRSAC(cfg, {k: tuple(v) for k, v in ck["obs_shapes"].items()}, ck.get("proprio_names"))
-    learner.load_state_dict(ck["learner"])
+    state = ck["learner"]
+    if "actor_opt" in state:
+        learner.load_state_dict(state)
+        return learner
+    # a teacher file (`pixelracer export --with-critics`): the networks without optimiser state
+    for name in ("actor", "critics", "target_critics"):
+        getattr(learner, name).load_state_dict(state[name])
+    if learner.avg_actor is not None:
+        learner.avg_actor.load_state_dict(state.get("avg_actor", state["actor"]))
     return learner
 
 
