@@ -42,8 +42,8 @@ def _learner(ck: dict) -> QRSAC:
         learner.load_state_dict(state)
         return learner
     # a teacher file (`pixelracer export --with-critics`): the networks without optimiser state
-    for name in ("actor", "critics", "target_critics"):
-        getattr(learner, name).load_state_dict(state[name])
+    learner.actor.load_state_dict(state["actor"])
+    learner.init_critics_from(state)
     if learner.avg_actor is not None:
         learner.avg_actor.load_state_dict(state.get("avg_actor", state["actor"]))
     return learner
