@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["info", "bench", "render", "train", "eval", "export", "reference", "video", "laps", "gradcam", "perturb", "curves", "ablate", "drive", "report", "compare"]
+COMMANDS = ["info", "bench", "render", "train", "eval", "export", "reference", "video", "laps", "gradcam", "perturb", "curves", "ablate", "drive", "report", "compare", "select"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -79,27 +79,48 @@ POLICY_KEYS = ("actor", "avg_actor")
 CRITIC_STATE_KEYS = ("critics", "target_critics")
 
 
-def export_policy(checkpoint: str, out: str, with_critics: bool = False) -> dict:
-    """Write a policy-only copy of `checkpoint` to `out` (atomically): the actor and the averaged actor,
-    with the agent config, observation shapes, proprio names, env config, resolved run config and the
-    run's counters, but no critics, optimisers or replay. `pixelracer eval`, `video` and the analysis
-    commands load it like any checkpoint. with_critics: keep the critics and target critics too (a
-    teacher file: `pixelracer train --teacher FILE` starts a student's critics from them). Returns a
-    summary (sizes, what was kept)."""
-    ck = load_checkpoint(checkpoint)
+def policy_payload(ck: dict, with_critics: bool = False, source: str | None = None) -> dict:
+    """The policy-only part of a checkpoint dict `ck`: the actor and the averaged actor (and, with
+    `with_critics`, the critics and target critics: a teacher file), the agent config, observation
+    shapes, proprio names, env config, resolved run config and the run's counters with its last
+    evaluation; no optimisers or replay. `source`: the file it came from, recorded as `exported_from`."""
     keys = POLICY_KEYS + (CRITIC_STATE_KEYS if with_critics else ())
     if with_critics and not all(k in ck["learner"] for k in CRITIC_STATE_KEYS):
-        raise ValueError(f"{checkpoint!r} holds no critics (a policy-only export?): export a training "
-                         f"checkpoint (last.pt, best.pt) to keep them")
+        raise ValueError(f"{source or 'the checkpoint'!r} holds no critics (a policy-only export?): export a "
+                         f"training checkpoint (last.pt, best.pt) to keep them")
     learner = {k: v for k, v in ck["learner"].items() if k in keys}
     state = dict(ck.get("train_state", {}))
     history = state.pop("history", [])
     state["last_eval"] = history[-1] if history else None
-    payload = {"learner": learner, "agent_config": ck["agent_config"], "obs_shapes": ck["obs_shapes"],
-               "proprio_names": ck.get("proprio_names"), "env_config": ck["env_config"],
-               "config": ck.get("config"), "train_state": state, "reason": "teacher" if with_critics else "policy",
-               "exported_from": os.path.abspath(checkpoint)}
+    return {"learner": learner, "agent_config": ck["agent_config"], "obs_shapes": ck["obs_shapes"],
+            "proprio_names": ck.get("proprio_names"), "env_config": ck["env_config"],
+            "config": ck.get("config"), "train_state": state, "reason": "teacher" if with_critics else "policy",
+            "exported_from": os.path.abspath(source) if source else None}
+
+
+def export_policy(checkpoint: str, out: str, with_critics: bool = False) -> dict:
+    """Write a policy-only copy of `checkpoint` to `out` (atomically, `policy_payload`): the actor and
+    the averaged actor, with the agent config, observation shapes, proprio names, env config, resolved
+    run config and the run's counters, but no critics, optimisers or replay. `pixelracer eval`, `video`
+    and the analysis commands load it like any checkpoint. with_critics: keep the critics and target
+    critics too (a teacher file: `pixelracer train --teacher FILE` starts a student's critics from
+    them). Returns a summary (sizes, what was kept)."""
+    payload = policy_payload(load_checkpoint(checkpoint), with_critics, source=checkpoint)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     atomic_torch_save(payload, out)
-    return {"checkpoint": out, "bytes": os.path.getsize(out), "kept": sorted(learner),
+    state = payload["train_state"]
+    return {"checkpoint": out, "bytes": os.path.getsize(out), "kept": sorted(payload["learner"]),
             "grad_steps": state.get("grad_steps"), "epoch": state.get("epoch")}
+
+
+KEPT_POLICIES_DIR = "policies"
+
+
+def keep_policy(out: str, ck: dict) -> str:
+    """Write `ck`'s policy with its critics (`policy_payload`, a teacher file) to
+    OUT/policies/step_<grad steps>.pt, atomically; returns the path (--keep-policies-every)."""
+    steps = int(ck["train_state"]["grad_steps"])
+    path = os.path.join(out, KEPT_POLICIES_DIR, f"step_{steps}.pt")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    atomic_torch_save(policy_payload(ck, with_critics=True, source=os.path.join(out, "last.pt")), path)
+    return path

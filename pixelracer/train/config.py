@@ -174,6 +174,11 @@ class TrainConfig:
                                           "epoch that reaches each, keep a copy of the run to branch from in "
                                           "OUT/snapshots/step_N/ (checkpoint, replay, history; about the replay's "
                                           "--replay-gb on disk each; --branch-from)")
+    keep_policies_every: int | None = _f(None, "every N gradient steps (at the end of the epoch that reaches a "
+                                               "multiple of N) keep the policy with its critics in "
+                                               "OUT/policies/step_<steps>.pt (a few MB each; `pixelracer eval`, "
+                                               "`video` and --teacher load them; `pixelracer select` ranks them "
+                                               "on many laps)")
     branch_from: str | None = _f(None, "start from a snapshot folder of another run (its OUT/snapshots/step_N): "
                                        "its learner, counters, history and replay, then this command's options; "
                                        "--out must be new. Two branches of one snapshot stay identical step for "
@@ -254,6 +259,9 @@ class TrainConfig:
             raise ValueError("--demo-bc-weight clones the demonstrations in each batch: it needs --demo-share > 0")
         if self.demo_share > 0 and self.warmup_driver == "random":
             raise ValueError("--demo-share keeps demonstrations: it needs --warmup-driver builtin or teacher")
+        if self.keep_policies_every is not None and self.keep_policies_every < 1:
+            raise ValueError(f"keep_policies_every (--keep-policies-every) must be gradient steps >= 1, got "
+                             f"{self.keep_policies_every}")
         if self.line_start_share is not None and not 0.0 <= self.line_start_share <= 1.0:
             raise ValueError(f"line_start_share (--line-start-share) must lie in [0, 1], got {self.line_start_share}")
         self.env_option_dict()        # a malformed --env-options is an error before anything runs
@@ -343,6 +351,12 @@ class TrainConfig:
         if not steps or steps[0] < 1:
             raise ValueError(f"snapshot_steps (--snapshot-steps) must be gradient steps >= 1, got {self.snapshot_steps!r}")
         return steps
+
+    def keeps_policy_at(self, grad_step: int, epoch_steps: int) -> bool:
+        """Whether the epoch that ended at `grad_step` (after `epoch_steps` steps) reached a multiple of
+        --keep-policies-every (so a policy is kept there)."""
+        n = self.keep_policies_every
+        return bool(n) and grad_step // n > max(grad_step - epoch_steps, 0) // n
 
     def pedal_noise_at(self, grad_step: int) -> float | None:
         """The collection's pedal-noise std after `grad_step` gradient steps (None: the agent's, unchanged)."""

@@ -47,7 +47,7 @@ import torch
 
 from ..agent import QRSAC, SequenceReplay, capacity_for_budget, check_fits, needed_keys
 from ..agent.replay import obs_specs_from_space
-from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
+from .checkpoint import atomic_json, atomic_torch_save, keep_policy, load_checkpoint
 from .config import TrainConfig
 from .loop import _epoch_line, _progress, _Writer, end_of_epoch, learning_starts, prepare_run_folder, record_eval
 from .workers import eval_actor_class, rollout_actor_class
@@ -333,6 +333,8 @@ class DistributedTrainer:
             self.writer.flush()
         with _sigint_deferred():
             self._checkpoint("epoch")
+            if self.cfg.keeps_policy_at(st["grad_steps"], self.cfg.epoch_steps):
+                keep_policy(self.cfg.out, self._payload("kept"))
 
     def _request_eval(self, index: int, wref, version: int) -> None:
         busy = set(self.eval_inflight.values())
@@ -382,12 +384,14 @@ class DistributedTrainer:
         if self.bar is not None:
             self.bar.write(line)
 
+    def _payload(self, reason: str) -> dict:
+        return {"learner": self.learner.state_dict(), "train_state": self.state, "config": self.resolved,
+                "agent_config": self.agent_cfg.to_dict(), "obs_shapes": self.obs_shapes,
+                "proprio_names": self.proprio_names, "env_config": self.env_cfg.to_dict(), "reason": reason}
+
     def _checkpoint(self, reason: str) -> None:
         cfg = self.cfg
-        payload = {"learner": self.learner.state_dict(), "train_state": self.state, "config": self.resolved,
-                   "agent_config": self.agent_cfg.to_dict(), "obs_shapes": self.obs_shapes,
-                   "proprio_names": self.proprio_names, "env_config": self.env_cfg.to_dict(), "reason": reason}
-        atomic_torch_save(payload, self.last_path)
+        atomic_torch_save(self._payload(reason), self.last_path)
         if cfg.save_replay:
             self.replay.save(os.path.join(cfg.out, "replay.npz"))
         atomic_json(dict(self.state), os.path.join(cfg.out, "history.json"))

@@ -24,7 +24,7 @@ import torch
 from ..agent import QRSAC, Policy, SequenceReplay, capacity_for_budget, check_fits, needed_keys
 from ..agent.networks import ACTOR_KEYS
 from ..agent.replay import AI_ACTION_KEY, AI_ACTION_SPEC, obs_specs_from_space
-from .checkpoint import atomic_json, atomic_torch_save, load_checkpoint
+from .checkpoint import atomic_json, atomic_torch_save, keep_policy, load_checkpoint
 from .collector import Collector
 from .config import TrainConfig
 from .evaluate import flying_laps
@@ -321,6 +321,8 @@ def train(cfg: TrainConfig) -> dict:
                 entry = end_of_epoch(cfg, env_cfg, learner, state, writer)
                 state["history"].append(entry)
                 checkpoint("best" if is_new_best(state, entry) else "epoch")
+                if cfg.keeps_policy_at(state["grad_steps"], cfg.epoch_steps):
+                    keep_policy(cfg.out, payload("kept"))
                 due = [n for n in snapshot_steps if n <= state["grad_steps"] and n not in state.setdefault("snapshots", [])]
                 if due:
                     state["snapshots"].extend(due)
