@@ -78,18 +78,18 @@ def select_policy(paths: Sequence[str], laps: int = 10, cars: int | None = None,
     from .checkpoint_eval import check_same_task, evaluate_checkpoint, load
     if not paths:
         raise ValueError("give at least one checkpoint to select from")
-    rows, tasks = [], []
+    rows, first = [], None
     for i, path in enumerate(paths, 1):
         loaded = load(path, weights)
-        tasks.append(loaded)
-        check_same_task(tasks)                    # a candidate of another task is an error before its laps
+        if first is not None:
+            check_same_task([first, loaded])      # a candidate of another task is an error before its laps
         ev = evaluate_checkpoint(loaded, laps, cars, max_lap_s, seed, weights)
+        first = first or ev                       # the first candidate's task and overrides, not its policy
         rows.append(row_of(ev.entry))
-        tasks[-1] = ev                            # keep the task, let the policy go
         if on_row is not None:
             on_row(i, len(paths), rows[-1])
     from ..train.evaluate import reference_times
-    reference = reference_times(tasks[0].task.get("scenario"), **tasks[0].overrides)
+    reference = reference_times(first.task.get("scenario"), **first.overrides)
     ranked = rank_rows(rows)
     chosen = ranked[0]["checkpoint"] if ranked[0]["qualifies"] else None
     return {"rows": ranked, "chosen": chosen, "laps": laps, "seed": seed, "weights": weights,
