@@ -59,7 +59,7 @@ def test_pedal_noise_until_step_is_checked_and_scheduled():
     with pytest.raises(ValueError, match=">= 0"):
         TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2, pedal_noise_until_step=-1)
     cfg = TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2, pedal_noise_until_step=10)
-    assert [cfg.pedal_noise_at(s) for s in (0, 9, 10, 50)] == [None, None, 0.0, 0.0]
+    assert [cfg.pedal_noise_at(s) for s in (0, 9, 10, 50)] == [None, None, (0.0, None), (0.0, None)]
     assert TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2).pedal_noise_at(10**6) is None
 
 
@@ -86,3 +86,50 @@ def test_pedal_noise_share_noises_only_the_first_cars():
         AgentConfig(pedal_noise_share=0.0)
     assert TrainConfig(**OVAL, agent="privileged", pedal_noise=0.2,
                        pedal_noise_share=0.25).agent_config().pedal_noise_share == 0.25
+
+
+def test_set_pedal_noise_moves_the_noise_to_another_share_of_the_cars():
+    env = RacingVectorEnv(4, EnvConfig(**OVAL, image=False, episode_seconds=100.0))
+    cfg = AgentConfig.from_preset("compact", "privileged", pedal_noise=0.3, pedal_noise_rho=0.9)
+    collector = Collector(env, ConstantPolicy(cfg), ("proprio", "course"), seed=3)
+    assert np.abs(collector.collect(5).action[:, :, 1] - 0.2).min(axis=0).max() > 0.0    # every car noised
+    collector.set_pedal_noise(0.3, 0.25)
+    pedal = collector.collect(20).action[:, :, 1]
+    assert np.abs(pedal[:, 0] - 0.2).max() > 0.05                                  # car 0 still noised
+    assert np.array_equal(pedal[:, 1:], np.full((20, 3), 0.2, np.float32))         # the other three: not
+    assert collector.pedal_noise_share == 0.25
+    with pytest.raises(ValueError, match="share"):
+        collector.set_pedal_noise(0.3, 0.0)
+
+
+def test_late_pedal_noise_is_checked_and_scheduled():
+    base = dict(**OVAL, agent="privileged", pedal_noise=0.2)
+    with pytest.raises(ValueError, match="go together"):
+        TrainConfig(**base, pedal_noise_late_from_step=10)
+    with pytest.raises(ValueError, match="needs --pedal-noise"):
+        TrainConfig(**OVAL, agent="privileged", pedal_noise_late_from_step=10, pedal_noise_late_share=0.5)
+    with pytest.raises(ValueError, match=r"\(0, 1\]"):
+        TrainConfig(**base, pedal_noise_late_from_step=10, pedal_noise_late_share=1.5)
+    with pytest.raises(ValueError, match=">= --pedal-noise-until-step"):
+        TrainConfig(**base, pedal_noise_until_step=20, pedal_noise_late_from_step=10, pedal_noise_late_share=0.5)
+    with pytest.raises(ValueError, match="single-process"):
+        TrainConfig(**base, pedal_noise_late_from_step=10, pedal_noise_late_share=0.5, workers=2)
+    cfg = TrainConfig(**base, pedal_noise_until_step=10, pedal_noise_late_from_step=30, pedal_noise_late_share=0.25)
+    assert [cfg.pedal_noise_at(s) for s in (0, 10, 29, 30, 10**6)] == [None, (0.0, None), (0.0, None),
+                                                                      (0.2, 0.25), (0.2, 0.25)]
+
+
+def test_the_loop_turns_the_pedal_noise_off_then_on_for_a_share_of_the_cars(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from pixelracer.train.loop import train
+    out = str(tmp_path / "run")
+    train(TrainConfig(**OVAL, agent="privileged", epochs=1, warmup_steps=200, num_envs=4, batch_size=16,
+                      grad_steps_per_epoch=24, utd=0.125, eval_laps=0, threads=1, replay_capacity=5_000,
+                      progress=False, pedal_noise=0.2, pedal_noise_until_step=6, pedal_noise_late_from_step=14,
+                      pedal_noise_late_share=0.5, out=out))
+    acc = EventAccumulator(os.path.join(out, "tb"))
+    acc.Reload()
+    std = [(e.step, e.value) for e in acc.Scalars("collect/pedal_noise")]
+    share = [e.value for e in acc.Scalars("collect/pedal_noise_share")]
+    assert [v for _, v in std] == [0.0, pytest.approx(0.2)] and share == [0.0, 0.5]
+    assert 6 <= std[0][0] < 14 <= std[1][0] < 24          # at the first chunk from each switch (4 steps a chunk)

@@ -42,8 +42,8 @@ class Collector:
         agent_cfg = getattr(policy, "cfg", None)
         self.pedal_noise = float(getattr(agent_cfg, "pedal_noise", 0.0))
         self.pedal_noise_rho = float(getattr(agent_cfg, "pedal_noise_rho", 0.0))
-        share = float(getattr(agent_cfg, "pedal_noise_share", 1.0))
-        self._pedal_cars = (np.arange(env.num_envs) < round(share * env.num_envs)).astype(np.float32)
+        self.pedal_noise_share = float(getattr(agent_cfg, "pedal_noise_share", 1.0))
+        self._pedal_cars = self._first_cars(self.pedal_noise_share, env.num_envs)
         self._pedal_rng = np.random.default_rng(None if seed is None else [int(seed), 7919])
         self._zp = None
         # throttle probes (the agent's throttle_probe_*): the last cars, their own random stream
@@ -68,11 +68,22 @@ class Collector:
     def set_weights(self, weights) -> None:
         self.policy.load_weights(weights)
 
-    def set_pedal_noise(self, std: float) -> None:
-        """From the next step on, the extra pedal noise has std `std` (0: none); its AR(1) state and random
-        stream carry on, so the other draws stay the same."""
+    @staticmethod
+    def _first_cars(share: float, n: int) -> np.ndarray:
+        """(n,) 1.0 for the first round(share * n) cars (those whose pedal gets the extra noise), else 0.0."""
+        return (np.arange(n) < round(share * n)).astype(np.float32)
+
+    def set_pedal_noise(self, std: float, share: float | None = None) -> None:
+        """From the next step on, the extra pedal noise has std `std` (0: none), on the first `share` of the
+        cars if given (else on the same cars as before); its AR(1) state and random stream carry on, so
+        the other draws stay the same."""
         if not (math.isfinite(std) and std >= 0.0):
             raise ValueError(f"pedal noise std must be finite and >= 0, got {std}")
+        if share is not None:
+            if not 0.0 < share <= 1.0:
+                raise ValueError(f"pedal noise share must lie in (0, 1], got {share}")
+            self.pedal_noise_share = float(share)
+            self._pedal_cars = self._first_cars(self.pedal_noise_share, self.n)
         if std > 0 and self._zp is None and self.obs is not None:
             self._zp = self._pedal_rng.standard_normal(self.n)
         self.pedal_noise = float(std)

@@ -15,16 +15,33 @@ from ..agent.config import ACTOR_Q, AI_LABEL_ACTIONS, DISTRIBUTIONS, PRESETS, TA
 
 
 WARMUP_DRIVERS = ("random", "builtin", "teacher")
-RECIPES = ("paper", "teacher-student")
+RECIPES = ("paper", "teacher-student", "teacher-student-v2")
+TWO_STAGE_RECIPES = ("teacher-student", "teacher-student-v2")
 
 # What `--recipe` sets where the command line does not (docs/training.md, 'Recipes'). `paper` is the
-# dataclass's defaults; `teacher-student` is issue 14's CPU recipe (benchmarks/teacher_student/).
+# dataclass's defaults; `teacher-student` is issue 14's CPU recipe (benchmarks/teacher_student/), and
+# `teacher-student-v2` the same with the options and step budgets of the shipped Monza policies.
+_TS_BASE = {"num_envs": 64, "utd": 0.05, "warmup_steps": 40000, "warmup_driver": "builtin"}
 RECIPE_DEFAULTS: dict[str, dict] = {
     "paper": {},
-    "teacher-student": {
-        "num_envs": 64, "utd": 0.05, "warmup_steps": 40000, "warmup_driver": "builtin",
-    },
+    "teacher-student": dict(_TS_BASE),
+    "teacher-student-v2": dict(_TS_BASE),
 }
+# teacher-student-v2, for a privileged agent without --teacher (the teacher): the options of the run behind
+# policies/teachers/monza_pn25_teacher.pt (benchmarks/teacher_student/README.md, sessions 20-23): starts on
+# the reference lap at 50-100 % of its speed, a low floor of the policy's scale, AR(1) pedal noise on every
+# car until step 80,000 and on a quarter of them from step 100,000, a price on tyres off the track, and
+# the learning rates falling to 0.1x over the last 51,500 of 173,000 gradient steps
+V2_TEACHER_DEFAULTS = {
+    "line_start_share": 0.8, "env_options": '{"line_start_speed_min": 0.5}', "std_min": 0.02,
+    "pedal_noise": 0.2, "pedal_noise_rho": 0.95, "pedal_noise_until_step": 80000,
+    "pedal_noise_late_from_step": 100000, "pedal_noise_late_share": 0.25, "w_tyres_off": 1.0,
+    "epochs": 173, "lr_final": 0.1, "lr_decay_start_step": 121500,
+}
+# ... and for a student (an agent with --teacher): 11,000 steps keeping its policy every 1,000, of which
+# `pixelracer train` picks the fastest with every lap valid on 10 laps from step 5,000 on (OUT/selected.pt)
+V2_STUDENT_DEFAULTS = {"w_tyres_off": 1.0, "epochs": 11, "replay_gb": 3.0, "keep_policies_every": 1000,
+                       "select_laps": 10, "select_from_step": 5000}
 # ... and for a student (an image agent with --teacher): the teacher drives the warm-up, its critics
 # start the student's, and its actions are distilled into the student's actor
 # (and a quarter of each batch from the teacher's warm-up, cloned for the first 20,000 steps)
@@ -107,6 +124,12 @@ class TrainConfig:
     pedal_noise_until_step: int | None = _f(None, "the gradient step from which the collection adds no more pedal "
                                                   "noise (transitions already in the replay keep theirs; default: "
                                                   "none, the noise throughout)")
+    pedal_noise_late_from_step: int | None = _f(None, "the gradient step from which the pedal noise (--pedal-noise) is "
+                                                      "on again, after --pedal-noise-until-step stopped it, on "
+                                                      "--pedal-noise-late-share of the cars (default: none)")
+    pedal_noise_late_share: float | None = _f(None, "the share of the cars with pedal noise from "
+                                                    "--pedal-noise-late-from-step on (the first cars, as "
+                                                    "--pedal-noise-share)")
     throttle_probe_rate: float | None = _f(None, "throttle probes: per control step, the chance that a probe car starts "
                                                  "holding full throttle (the policy still steers) for 1 to "
                                                  "--throttle-probe-steps steps (default 0: none)")
@@ -144,9 +167,11 @@ class TrainConfig:
                                       "builtin (the built-in AI with --warmup-noise, seeding the replay with driving)")
     warmup_noise: float = _f(0.15, "std of the Gaussian noise added to the built-in AI's (or teacher's) warm-up "
                                    "actions")
-    recipe: str = _f("paper", "training recipe: paper (the paper's, with the options as given) or teacher-student "
-                              "(demonstrations in every batch, LayerNorm critics, a privileged teacher distilled "
-                              "into the vision agent; docs/training.md)", choices=RECIPES)
+    recipe: str = _f("paper", "training recipe: paper (the paper's, with the options as given), teacher-student "
+                              "(the built-in AI's demonstrations, a privileged teacher distilled into the vision "
+                              "agent) or teacher-student-v2 (the same with the measured exploration options, "
+                              "budgets in gradient steps and the student chosen on 10 laps: the shipped Monza "
+                              "policies' recipe); docs/training.md, 'Recipes'", choices=RECIPES)
     teacher: str | None = _f(None, "checkpoint of a privileged agent (or of a vision agent, for a vision student: "
                                    "another generation): its critics start this agent's, it drives "
                                    "the warm-up (--warmup-driver teacher) and its actions are distilled into "
@@ -154,6 +179,8 @@ class TrainConfig:
     teacher_hours: float = _f(0.0, "with --recipe teacher-student and an image agent but no --teacher: first train "
                                    "the privileged teacher for this many hours into OUT/teacher, then the "
                                    "student into OUT/student (0: half of --hours)")
+    teacher_epochs: int = _f(0, "with --recipe teacher-student-v2 and an image agent but no --teacher: the "
+                                "teacher's epochs before the student's --epochs (0: the recipe's 173)")
     demo_share: float = _f(0.0, "share of every batch drawn from the warm-up's demonstrations, kept in their own "
                                 "replay (RLPD; 0: none, the warm-up only seeds the replay)")
     # replay
@@ -179,6 +206,10 @@ class TrainConfig:
                                                "OUT/policies/step_<steps>.pt (a few MB each; `pixelracer eval`, "
                                                "`video` and --teacher load them; `pixelracer select` ranks them "
                                                "on many laps)")
+    select_laps: int = _f(0, "with --keep-policies-every: at the end of `pixelracer train`, drive every kept "
+                             "policy this many flying laps and export the fastest with every lap valid to "
+                             "OUT/selected.pt, the ranking to OUT/select.json (`pixelracer select`; 0: none)")
+    select_from_step: int = _f(0, "with --select-laps: only the policies kept at or after this gradient step")
     branch_from: str | None = _f(None, "start from a snapshot folder of another run (its OUT/snapshots/step_N): "
                                        "its learner, counters, history and replay, then this command's options; "
                                        "--out must be new. Two branches of one snapshot stay identical step for "
@@ -238,6 +269,7 @@ class TrainConfig:
                 raise ValueError(f"pedal_noise_until_step must be a gradient step >= 0, got {self.pedal_noise_until_step}")
             if self.workers > 0:
                 raise ValueError("--pedal-noise-until-step runs in the single-process loop only (use --workers 0)")
+        self._check_late_pedal_noise()
         if self.utd <= 0:
             raise ValueError(f"utd must be > 0, got {self.utd}")
         if self.num_envs < 1 or self.chunk_steps < 1:
@@ -259,6 +291,13 @@ class TrainConfig:
             raise ValueError("--demo-bc-weight clones the demonstrations in each batch: it needs --demo-share > 0")
         if self.demo_share > 0 and self.warmup_driver == "random":
             raise ValueError("--demo-share keeps demonstrations: it needs --warmup-driver builtin or teacher")
+        if self.select_laps < 0 or self.select_from_step < 0:
+            raise ValueError(f"select_laps and select_from_step must be >= 0, got {self.select_laps} and "
+                             f"{self.select_from_step}")
+        if self.select_laps and not self.keep_policies_every:
+            raise ValueError("--select-laps chooses among kept policies: give --keep-policies-every N as well")
+        if self.teacher_epochs < 0:
+            raise ValueError(f"teacher_epochs must be >= 0, got {self.teacher_epochs}")
         if self.keep_policies_every is not None and self.keep_policies_every < 1:
             raise ValueError(f"keep_policies_every (--keep-policies-every) must be gradient steps >= 1, got "
                              f"{self.keep_policies_every}")
@@ -358,11 +397,31 @@ class TrainConfig:
         n = self.keep_policies_every
         return bool(n) and grad_step // n > max(grad_step - epoch_steps, 0) // n
 
-    def pedal_noise_at(self, grad_step: int) -> float | None:
-        """The collection's pedal-noise std after `grad_step` gradient steps (None: the agent's, unchanged)."""
+    def _check_late_pedal_noise(self) -> None:
+        step, share = self.pedal_noise_late_from_step, self.pedal_noise_late_share
+        if step is None and share is None:
+            return
+        if step is None or share is None:
+            raise ValueError("--pedal-noise-late-from-step N and --pedal-noise-late-share S go together (from step "
+                             "N on, the pedal noise on a share S of the cars)")
+        if not self.pedal_noise:
+            raise ValueError("--pedal-noise-late-from-step needs --pedal-noise STD > 0 (the noise to turn on again)")
+        if not 0.0 < share <= 1.0:
+            raise ValueError(f"pedal_noise_late_share (--pedal-noise-late-share) must lie in (0, 1], got {share}")
+        if step < (self.pedal_noise_until_step or 0):
+            raise ValueError(f"pedal_noise_late_from_step must be a gradient step >= --pedal-noise-until-step "
+                             f"({self.pedal_noise_until_step or 0}), got {step}")
+        if self.workers > 0:
+            raise ValueError("--pedal-noise-late-from-step runs in the single-process loop only (use --workers 0)")
+
+    def pedal_noise_at(self, grad_step: int) -> tuple[float, float | None] | None:
+        """The collection's pedal noise after `grad_step` gradient steps: (std, share of the cars, None for
+        the cars it had), or None for the agent's own, unchanged."""
+        if self.pedal_noise_late_from_step is not None and grad_step >= self.pedal_noise_late_from_step:
+            return float(self.pedal_noise), self.pedal_noise_late_share
         if self.pedal_noise_until_step is None or grad_step < self.pedal_noise_until_step:
             return None
-        return 0.0
+        return 0.0, None
 
     @property
     def uses_image(self) -> bool:
@@ -489,13 +548,36 @@ def from_args(args: argparse.Namespace) -> TrainConfig:
 
 def with_recipe(given: dict) -> TrainConfig:
     """The config of the options `given`, with their recipe's defaults wherever an option is not given."""
+    return TrainConfig(**recipe_options(given))
+
+
+def recipe_options(given: dict) -> dict:
+    """The options `given` on top of their recipe's defaults (--env-options merged key by key)."""
     recipe = given.get("recipe", TrainConfig.recipe)
     check_choice("recipe", recipe, RECIPES)
     base = dict(RECIPE_DEFAULTS[recipe])
-    if recipe == "teacher-student" and given.get("teacher"):
+    if recipe in TWO_STAGE_RECIPES and given.get("teacher"):
         base.update(STUDENT_DEFAULTS)
-    base.update(given)
-    return TrainConfig(**base)
+    if recipe == "teacher-student-v2":
+        if given.get("teacher"):
+            base.update(V2_STUDENT_DEFAULTS)
+        elif given.get("agent", TrainConfig.agent) == "privileged":
+            base.update(V2_TEACHER_DEFAULTS)
+    merged = {**base, **given}
+    if base.get("env_options") and given.get("env_options"):
+        merged["env_options"] = _merged_env_options(base["env_options"], given["env_options"])
+    return merged
+
+
+def _merged_env_options(recipe_json: str, given_json: str) -> str:
+    import json
+    try:
+        given = json.loads(given_json)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--env-options is not valid JSON ({exc}): {given_json!r}") from None
+    if not isinstance(given, dict):
+        raise ValueError(f"--env-options must be a JSON object of EnvConfig fields, got {given_json!r}")
+    return json.dumps({**json.loads(recipe_json), **given})
 
 
 def given_options(args: argparse.Namespace) -> dict:

@@ -123,6 +123,22 @@ def check_snapshot(folder: str) -> None:
                                 "(a snapshot is a run's OUT/snapshots/step_N, written with --snapshot-steps)")
 
 
+def switch_pedal_noise(cfg: TrainConfig, collector, grad_steps: int, writer, bar) -> None:
+    """Apply the pedal-noise schedule (--pedal-noise-until-step, --pedal-noise-late-*) at `grad_steps`."""
+    due = cfg.pedal_noise_at(grad_steps)
+    if due is None:
+        return
+    std, share = due
+    if collector.pedal_noise == std and (share is None or collector.pedal_noise_share == share):
+        return
+    collector.set_pedal_noise(std, share)
+    writer.scalar("collect/pedal_noise", std, grad_steps)
+    writer.scalar("collect/pedal_noise_share", collector.pedal_noise_share if std > 0 else 0.0, grad_steps)
+    if bar is not None:
+        cars = f" on {collector.pedal_noise_share:g} of the cars" if std > 0 else ""
+        bar.write(f"grad step {grad_steps}: pedal noise {std:g}{cars}")
+
+
 def write_snapshot(out: str, grad_steps: int, payload: dict, replay, state: dict, resolved: dict) -> str:
     """OUT/snapshots/step_<grad_steps>/: the checkpoint, the replay, best.pt and the demonstrations if
     there are any, the history and the config; written into a temporary folder, then renamed."""
@@ -265,13 +281,7 @@ def train(cfg: TrainConfig) -> dict:
                             if cfg.w_off_course_late_from_step is not None else f"from {cfg.w_off_course_late_from:g} h")
                     bar.write(f"{when} (grad step {state['grad_steps']}): off-course weight "
                               f"{late_reward.w_off_course:g}")
-            pedal_noise = cfg.pedal_noise_at(state["grad_steps"])
-            if pedal_noise is not None and collector.pedal_noise != pedal_noise:
-                collector.set_pedal_noise(pedal_noise)
-                writer.scalar("collect/pedal_noise", pedal_noise, state["grad_steps"])
-                if bar is not None:
-                    bar.write(f"from grad step {cfg.pedal_noise_until_step} (grad step {state['grad_steps']}): "
-                              f"pedal noise {pedal_noise:g}")
+            switch_pedal_noise(cfg, collector, state["grad_steps"], writer, bar)
             chunk = collector.collect(cfg.chunk_steps, random_actions=warm, demo=demo if warm else None)
             replay.add_chunk(chunk)
             if warm and demo_replay is not None:

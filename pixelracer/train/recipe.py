@@ -1,31 +1,51 @@
-"""The teacher-student recipe in one call: a privileged teacher first, then the vision student.
+"""The teacher-student recipes in one call: a privileged teacher first, then the vision student.
 
+    pixelracer train --recipe teacher-student-v2 --agent vision --out runs/monza_ts
     pixelracer train --recipe teacher-student --agent vision --hours 3 --out runs/monza_ts
 
-trains the privileged agent (course points in its policy, no images: cheap) for `--teacher-hours`
-(default half of `--hours`) into OUT/teacher with the recipe's settings, then the student (the
-agent asked for) for the rest of the budget into OUT/student with `--teacher OUT/teacher/last.pt`:
-the teacher's critics start the student's, the teacher drives the warm-up, and its actions on
-every sampled state are distilled into the student's actor while QR-SAC takes over
-(docs/training.md, 'Recipes'). Each stage resumes where it stopped when the command is run again.
+train the privileged agent (course points in its policy, no images: cheap) into OUT/teacher with
+the recipe's settings, then the student (the agent asked for) into OUT/student with the teacher's
+checkpoint as `--teacher`: the teacher's critics start the student's, the teacher drives the
+warm-up, and its actions on every sampled state are distilled into the student's actor while
+QR-SAC takes over (docs/training.md, 'Recipes'). `teacher-student` splits `--hours` (the teacher
+gets `--teacher-hours`, default half, and the student is taught by its last.pt); `teacher-student-v2`
+budgets both stages in gradient steps (the teacher `--teacher-epochs`, 173 by default, the student
+`--epochs`, 11) and the student is taught by the teacher's best epoch (best.pt). Each stage resumes
+where it stopped when the command is run again.
 """
 from __future__ import annotations
 
 import os
 
-from .config import TrainConfig, with_recipe
+from .config import TWO_STAGE_RECIPES, V2_TEACHER_DEFAULTS, TrainConfig, with_recipe
 
 STUDENT_ONLY = ("teacher", "distil_weight", "distil_weight_final", "distil_anneal_steps", "image")
+# teacher-student-v2's two-stage run: these options go to one stage only (the others to both)
+V2_STUDENT_ONLY = STUDENT_ONLY + ("epochs", "keep_policies_every", "select_laps", "select_from_step")
+V2_TEACHER_ONLY = ("teacher_epochs", "line_start_share", "std_min", "pedal_noise", "pedal_noise_rho",
+                   "pedal_noise_share", "pedal_noise_until_step", "pedal_noise_late_from_step",
+                   "pedal_noise_late_share", "lr_final", "lr_decay_start", "lr_decay_start_step")
 
 
 def needs_teacher_stage(given: dict) -> bool:
-    """Whether these options ask for the two-stage run (the recipe, an image agent, no --teacher)."""
-    cfg = with_recipe(given)
-    return cfg.recipe == "teacher-student" and cfg.agent != "privileged" and not cfg.teacher
+    """Whether these options ask for the two-stage run (a teacher-student recipe, an image agent, no --teacher)."""
+    return (given.get("recipe", TrainConfig.recipe) in TWO_STAGE_RECIPES
+            and given.get("agent", TrainConfig.agent) != "privileged" and not given.get("teacher"))
+
+
+def teacher_checkpoint(teacher_dir: str, recipe: str) -> str:
+    """The teacher stage's checkpoint that teaches the student: its best epoch for teacher-student-v2
+    (its last.pt if no epoch drove a valid lap), its last.pt for teacher-student."""
+    best = os.path.join(teacher_dir, "best.pt")
+    if recipe == "teacher-student-v2" and os.path.isfile(best):
+        return best
+    return os.path.join(teacher_dir, "last.pt")
 
 
 def stage_configs(given: dict) -> tuple[TrainConfig, TrainConfig]:
     """(teacher, student) configs of a two-stage run from the options `given`."""
+    if given.get("recipe") == "teacher-student-v2":       # its teacher-only options need the teacher's defaults
+        return _v2_stage_configs(given, with_recipe({k: v for k, v in given.items() if k not in V2_TEACHER_ONLY}))
     full = with_recipe(given)
     if full.hours <= 0:
         raise ValueError("the two-stage teacher-student run needs a wall-clock budget (--hours) to split, "
@@ -42,6 +62,38 @@ def stage_configs(given: dict) -> tuple[TrainConfig, TrainConfig]:
     if "lr_decay_start" in given:
         student_given["lr_decay_start"] = max(0.0, given["lr_decay_start"] - teacher_h)
     return with_recipe(teacher_given), with_recipe(student_given)
+
+
+def _v2_stage_configs(given: dict, full: TrainConfig) -> tuple[TrainConfig, TrainConfig]:
+    if full.hours > 0 or given.get("teacher_hours"):
+        raise ValueError("--recipe teacher-student-v2 budgets its stages in gradient steps (--teacher-epochs for "
+                         "the teacher, --epochs for the student), the same on every machine; --hours and "
+                         "--teacher-hours split a wall-clock budget with --recipe teacher-student")
+    teacher_dir, student_dir = os.path.join(full.out, "teacher"), os.path.join(full.out, "student")
+    teacher_given = {k: v for k, v in given.items() if k not in V2_STUDENT_ONLY + ("resume", "teacher_epochs")}
+    teacher_given.update(agent="privileged", out=teacher_dir)
+    if given.get("teacher_epochs"):
+        teacher_given["epochs"] = given["teacher_epochs"]
+    teacher_given.update(_scaled_step_switches(teacher_given))
+    student_given = {k: v for k, v in given.items() if k not in V2_TEACHER_ONLY + ("resume",)}
+    student_given.update(out=student_dir, teacher=os.path.join(teacher_dir, "best.pt"))
+    return with_recipe(teacher_given), with_recipe(student_given)
+
+
+V2_STEP_SWITCHES = ("pedal_noise_until_step", "pedal_noise_late_from_step", "lr_decay_start_step")
+
+
+def _scaled_step_switches(teacher_given: dict) -> dict:
+    """The v2 teacher's schedule switches not given, moved in proportion to its budget in gradient steps
+    when that is not the recipe's 173,000 (--teacher-epochs, --grad-steps-per-epoch)."""
+    recipe_steps = V2_TEACHER_DEFAULTS["epochs"] * 1000
+    epochs = teacher_given.get("epochs", V2_TEACHER_DEFAULTS["epochs"])
+    per_epoch = TrainConfig(preset=teacher_given.get("preset", TrainConfig.preset),
+                            grad_steps_per_epoch=teacher_given.get("grad_steps_per_epoch")).epoch_steps
+    if epochs * per_epoch == recipe_steps:
+        return {}
+    scale = epochs * per_epoch / recipe_steps
+    return {k: int(round(V2_TEACHER_DEFAULTS[k] * scale)) for k in V2_STEP_SWITCHES if k not in teacher_given}
 
 
 def recipe_path(given: dict) -> str:
@@ -64,6 +116,8 @@ def train_teacher_student(given: dict) -> dict:
     atomic_json({k: v for k, v in given.items() if k != "resume"}, recipe_path(given))
     summaries = {}
     for name, cfg in (("teacher", teacher_cfg), ("student", student_cfg)):
+        if name == "student":                   # the teacher's best epoch exists only once it has trained
+            cfg = cfg.replace(teacher=teacher_checkpoint(teacher_cfg.out, cfg.recipe))
         state = _stage_state(cfg.out)
         if state == "done":
             import json

@@ -1,0 +1,150 @@
+"""`--recipe teacher-student-v2`: the shipped Monza policies' options and step budgets, the two-stage run,
+and the selection of the student's kept policies at the end of `pixelracer train`."""
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from pixelracer.cli import main
+from pixelracer.commands.train import select_kept_policies
+from pixelracer.train import TrainConfig
+from pixelracer.train.config import with_recipe
+from pixelracer.train.recipe import needs_teacher_stage, stage_configs, teacher_checkpoint
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "teacher_student"
+V2 = {"recipe": "teacher-student-v2", "scenario": "monza", "agent": "vision"}
+# what differs between the recipe's stages and the committed configs of the runs behind the shipped policies
+RUN_ONLY = {"out", "seed", "threads", "branch_from", "branched_from", "parameters", "replay", "recipe", "hours",
+            "lr_decay_start", "snapshot_steps", "teacher", "teacher_epochs", "select_laps", "select_from_step",
+            "keep_policies_every", "pedal_noise_share", "pedal_noise_until_step", "pedal_noise_late_from_step",
+            "pedal_noise_late_share", "epochs", "lr_decay_start_step"}
+
+
+def _differences(resolved: dict, shipped: dict) -> dict:
+    """{key: (recipe's, shipped run's)} over the config keys, nested dicts key by key, JSON strings parsed."""
+    out = {}
+    for k in set(resolved) | set(shipped):
+        a, b = resolved.get(k), shipped.get(k)
+        if k == "env_options":
+            a, b = (json.loads(v) if v else None for v in (a, b))
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.update({f"{k}.{kk}": (a.get(kk), b.get(kk)) for kk in set(a) | set(b)
+                        if json.dumps(a.get(kk)) != json.dumps(b.get(kk))})
+        elif a != b:
+            out[k] = (a, b)
+    return out
+
+
+def test_v2_stages_are_the_runs_behind_the_shipped_monza_policies():
+    """The teacher stage resolves to the settings of the run behind policies/teachers/monza_pn25_teacher.pt
+    (its prefix to step 100,000, then the branch), the student stage to those of policies/monza_vision.pt's
+    run; only the run's own bookkeeping and the pedal-noise schedule, here in one run, differ."""
+    teacher, student = stage_configs(dict(V2, out="runs/x"))
+    prefix = json.loads((BENCH / "monza_p_ls50_s0_config.json").read_text())
+    branch = json.loads((BENCH / "monza_p_ls50br_pn25_s0_config.json").read_text())
+    shipped_student = json.loads((BENCH / "monza_v_pn25keep_s0_config.json").read_text())
+    for resolved, shipped in ((teacher.resolved(), prefix), (teacher.resolved(), branch),
+                              (student.resolved(), shipped_student)):
+        diff = {k: v for k, v in _differences(resolved, shipped).items()
+                if k not in RUN_ONLY and k != "agent_config.pedal_noise_share"}
+        assert diff == {}
+    # the schedule: the prefix's noise on every car until 80k, the branch's on a quarter from 100k
+    assert (teacher.pedal_noise_until_step, prefix["pedal_noise_until_step"]) == (80000, 80000)
+    assert (teacher.pedal_noise_late_from_step, branch["branched_from"]["grad_steps"]) == (100000, 100000)
+    assert (teacher.pedal_noise_late_share, branch["pedal_noise_share"]) == (0.25, 0.25)
+    assert (teacher.epochs, teacher.lr_decay_start_step) == (branch["epochs"], branch["lr_decay_start_step"])
+    assert student.epochs == shipped_student["epochs"] == 11
+    assert student.keep_policies_every == shipped_student["keep_policies_every"] == 1000
+    assert (student.select_laps, student.select_from_step) == (10, 5000)
+
+
+def test_v2_routes_each_option_to_its_stage():
+    given = dict(V2, out="runs/x", seed=3, teacher_epochs=50, epochs=4, std_min=0.05, pedal_noise_late_share=0.5,
+                 env_options='{"grayscale": true}', threads=1)
+    assert needs_teacher_stage(given)
+    teacher, student = stage_configs(given)
+    assert (teacher.epochs, student.epochs) == (50, 4)
+    # the teacher's schedule switches move with its budget: 80k, 100k, 121.5k of 173k steps
+    assert (teacher.pedal_noise_until_step, teacher.pedal_noise_late_from_step, teacher.lr_decay_start_step) == \
+        (round(80000 * 50 / 173), round(100000 * 50 / 173), round(121500 * 50 / 173))
+    assert (teacher.seed, student.seed, teacher.threads, student.threads) == (3, 3, 1, 1)
+    assert (teacher.std_min, student.std_min) == (0.05, None)                 # exploration: the teacher's only
+    assert (teacher.pedal_noise_late_share, student.pedal_noise) == (0.5, None)
+    assert json.loads(teacher.env_options) == {"line_start_speed_min": 0.5, "grayscale": True}   # merged
+    assert json.loads(student.env_options) == {"grayscale": True}
+    assert teacher.keep_policies_every is None and teacher.select_laps == 0   # selection: the student's only
+    assert teacher.out.endswith("teacher") and student.out.endswith("student")
+    with pytest.raises(ValueError, match="gradient steps"):
+        stage_configs(dict(V2, hours=3.0))
+    # one stage at a time: a privileged agent gets the teacher's defaults, an agent with --teacher the student's
+    assert with_recipe(dict(V2, agent="privileged")).pedal_noise_late_from_step == 100000
+    assert with_recipe(dict(V2, teacher="t.pt")).select_laps == 10
+    # the first teacher-student recipe keeps its meaning
+    old = with_recipe({"recipe": "teacher-student", "agent": "privileged"})
+    assert old.line_start_share is None and old.pedal_noise is None and old.epochs == 0
+
+
+def test_v2_student_is_taught_by_the_teachers_best_epoch(tmp_path):
+    assert teacher_checkpoint(str(tmp_path), "teacher-student-v2").endswith("last.pt")    # no valid lap yet
+    (tmp_path / "best.pt").write_bytes(b"")
+    assert teacher_checkpoint(str(tmp_path), "teacher-student-v2").endswith("best.pt")
+    assert teacher_checkpoint(str(tmp_path), "teacher-student").endswith("last.pt")       # unchanged
+
+
+def test_select_options_are_checked():
+    with pytest.raises(ValueError, match="--keep-policies-every"):
+        TrainConfig(select_laps=10)
+    with pytest.raises(ValueError, match=">= 0"):
+        TrainConfig(keep_policies_every=10, select_laps=-1)
+    with pytest.raises(ValueError, match="teacher_epochs"):
+        TrainConfig(teacher_epochs=-1)
+
+
+def test_the_run_exports_its_fastest_valid_kept_policy_once(tmp_path):
+    shipped = "policies/tokyo_privileged.pt"                # 81.0 s laps, every one valid (policies/README.md)
+    kept = tmp_path / "policies"
+    kept.mkdir()
+    shutil.copyfile(shipped, kept / "step_1000.pt")
+    cfg = TrainConfig(scenario="tokyo", agent="privileged", keep_policies_every=1000, select_laps=1,
+                      out=str(tmp_path))
+    result = select_kept_policies(cfg, quiet=True)
+    assert result["chosen"].endswith("step_1000.pt") and result["rows"][0]["qualifies"]
+    saved = torch.load(tmp_path / "selected.pt", weights_only=False)
+    assert set(saved["learner"]) == {"actor", "avg_actor"}
+    assert json.loads((tmp_path / "select.json").read_text())["chosen"] == result["chosen"]
+    os.remove(kept / "step_1000.pt")                          # a finished selection is read back, not redone
+    assert select_kept_policies(cfg, quiet=True)["chosen"] == result["chosen"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_two_stage_v2_command_trains_teacher_student_and_selects(tmp_path, capsys):
+    out = tmp_path / "ts"
+    args = ["train", "--recipe", "teacher-student-v2", "--agent", "vision", "--track", "oval", "--car",
+            "alfa_romeo_4c", "--tyre", "sport_medium", "--condition", "day_clear", "--teacher-epochs", "2",
+            "--epochs", "2", "--grad-steps-per-epoch", "10", "--keep-policies-every", "10",
+            "--select-laps", "1", "--select-from-step", "0", "--num-envs", "4", "--warmup-steps", "300",
+            "--batch-size", "32", "--replay-capacity", "20000", "--eval-laps", "1", "--eval-max-lap-s", "60",
+            "--threads", "1", "--no-progress", "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr()
+    assert "teacher: finished" in printed.out and "student: finished" in printed.out
+    assert "kept policies on 1 laps each" in printed.out
+    teacher_cfg = json.loads((out / "teacher" / "config.json").read_text())
+    student_cfg = json.loads((out / "student" / "config.json").read_text())
+    assert teacher_cfg["epochs"] == 2 and teacher_cfg["pedal_noise_late_share"] == 0.25
+    assert (teacher_cfg["pedal_noise_until_step"], teacher_cfg["pedal_noise_late_from_step"],
+            teacher_cfg["lr_decay_start_step"]) == (9, 12, 14)      # 80k, 100k, 121.5k of 173k, scaled to 20
+    assert teacher_cfg["lr_final"] == 0.1 and student_cfg["lr_final"] == 1.0
+    assert student_cfg["teacher"].endswith(("teacher/best.pt", "teacher/last.pt"))
+    assert sorted(os.listdir(out / "student" / "policies")) == ["step_10.pt", "step_20.pt"]
+    selection = json.loads((out / "student" / "select.json").read_text())
+    assert len(selection["rows"]) == 2
+    assert (out / "student" / "selected.pt").exists() == bool(selection["chosen"])
+    # running it again finds both stages and the selection done
+    assert main(["train", "--out", str(out), "--resume", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["selection"]["rows"] == selection["rows"]
