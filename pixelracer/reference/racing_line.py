@@ -25,6 +25,7 @@ from scipy.optimize import lsq_linear
 from scipy.sparse.linalg import spsolve
 
 from ..sim import Track
+from .solved_lines import stored_offsets
 
 DEFAULT_STEP_M = 3.0
 DEFAULT_MARGIN_M = 0.3
@@ -254,20 +255,32 @@ def _stations(track: Track, step_m: float) -> np.ndarray:
     return np.arange(m) * (track.length / m)
 
 
+def line_problem(track: Track, car_width: float, margin: float = DEFAULT_MARGIN_M,
+                 step_m: float = DEFAULT_STEP_M) -> tuple[np.ndarray, ...]:
+    """(s, c, nrm, lo, hi): the stations, centre-line points, left normals and offset bounds of the
+    minimum-curvature problem of `track` for a car `car_width` metres wide (`solve_min_curvature`'s inputs)."""
+    if step_m <= 0:
+        raise ValueError(f"step_m must be > 0, got {step_m}")
+    s = _stations(track, step_m)
+    lo, hi = line_bounds(track, s, 0.5 * float(car_width), float(margin))
+    return s, track.sample(s)[:, :2], track.normal(s), lo, hi
+
+
 def min_curvature_line(track: Track, car_width: float, margin: float = DEFAULT_MARGIN_M,
-                       step_m: float = DEFAULT_STEP_M, iterations: int = DEFAULT_ITERATIONS) -> RacingLine:
+                       step_m: float = DEFAULT_STEP_M, iterations: int = DEFAULT_ITERATIONS,
+                       use_store: bool = True) -> RacingLine:
     """The minimum-curvature racing line of `track` for a car `car_width` metres wide.
 
     margin: extra clearance (m) between the car's side and the track limit.
     step_m: spacing of the line's stations along the centre line.
+    use_store: take the offsets from the package's solved lines when they hold this exact problem
+    (every shipped track with every shipped car at the defaults; `solved_lines.py` says why), so the
+    line is the same on every CPU; otherwise, or with False, solve it here.
     """
-    if step_m <= 0:
-        raise ValueError(f"step_m must be > 0, got {step_m}")
-    s = _stations(track, step_m)
-    c = track.sample(s)[:, :2]
-    nrm = track.normal(s)
-    lo, hi = line_bounds(track, s, 0.5 * float(car_width), float(margin))
-    n_off = solve_min_curvature(c, nrm, lo, hi, iterations)
+    s, c, nrm, lo, hi = line_problem(track, car_width, margin, step_m)
+    n_off = stored_offsets(c, nrm, lo, hi, iterations) if use_store else None
+    if n_off is None:
+        n_off = solve_min_curvature(c, nrm, lo, hi, iterations)
     xy = c + n_off[:, None] * nrm
     return RacingLine(**path_from_points(track, s, xy), n=n_off, n_min=lo, n_max=hi, margin=float(margin))
 
@@ -279,5 +292,5 @@ def line_inside_limits(track: Track, line: RacingLine, half_width: float, tol: f
     return bool(np.all(n + half_width <= wl + tol) and np.all(n - half_width >= -wr - tol))
 
 
-__all__ = ["Path", "RacingLine", "min_curvature_line", "centre_line_path", "line_bounds", "solve_min_curvature",
+__all__ = ["Path", "RacingLine", "min_curvature_line", "line_problem", "centre_line_path", "line_bounds", "solve_min_curvature",
            "line_inside_limits"]
