@@ -55,7 +55,8 @@ def test_line_share_without_a_line_is_a_clear_error():
 
 @pytest.mark.parametrize("field,value,match", [("line_start_share", 1.5, r"\[0, 1\]"),
                                                ("line_start_speed_min", 0.0, r"\(0, 1\]"),
-                                               ("line_start_seconds", 0.0, ">= 0.1")])
+                                               ("line_start_seconds", 0.0, ">= 0.1"),
+                                               ("line_start_braking_share", -0.1, r"\[0, 1\]")])
 def test_bad_line_start_options(field, value, match):
     with pytest.raises(ValueError, match=match):
         EnvConfig(**OVAL, **{field: value})
@@ -99,3 +100,37 @@ def test_train_option_reaches_the_env_and_the_loop_gives_it_the_reference_line(t
     assert cfg.env_config().line_start_share == 1.0
     summary = train(cfg)                     # every reset is a line start: without the line it would raise
     assert summary["grad_steps"] == 5
+
+
+def _braking_line(length: float) -> LineStarts:
+    """50 m/s with one braking zone: the speed falls from 50 to 20 m/s between 400 and 500 m."""
+    s = np.arange(0.0, length - 1.0, 5.0)
+    speed = np.interp(s, [0.0, 400.0, 500.0, 600.0, length], [50.0, 50.0, 20.0, 50.0, 50.0])
+    return LineStarts(s=s, offset=np.zeros(len(s)), speed=speed, heading_offset=np.zeros(len(s)))
+
+
+def test_braking_zones_run_from_the_approach_to_the_slowest_point():
+    zone = _braking_line(1000.0).s[_braking_line(1000.0).braking_zones()]
+    # from where the fall within the next 100 m passes 2 m/s (about 310 m) to the slowest point (500 m)
+    assert zone.min() == pytest.approx(305.0, abs=5.0) and zone.max() == pytest.approx(495.0, abs=5.0)
+    assert np.all(np.diff(zone) == 5.0)                 # one zone, no gaps
+
+
+def test_braking_share_one_starts_every_car_in_a_braking_zone():
+    cfg = EnvConfig(**OVAL, line_start_share=1.0, line_start_braking_share=1.0)
+    env = RacingVectorEnv(32, cfg)
+    env.set_line_starts(_braking_line(env.core.track.length))
+    _, info = env.reset(seed=0)
+    assert np.all((info["s"] >= 300.0) & (info["s"] <= 500.0))
+
+
+def test_braking_share_zero_keeps_the_uniform_line_starts_and_their_random_stream():
+    line = None
+    starts = []
+    for extra in ({}, {"line_start_braking_share": 0.0}):
+        env = RacingVectorEnv(8, EnvConfig(**OVAL, line_start_share=1.0, **extra))
+        line = line or _braking_line(env.core.track.length)
+        env.set_line_starts(line)
+        starts.append(env.reset(seed=5)[1]["s"])
+    assert np.array_equal(starts[0], starts[1])
+    assert (starts[0] < 300.0).any() or (starts[0] > 500.0).any()

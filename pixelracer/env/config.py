@@ -56,6 +56,8 @@ class EnvConfig:
     line_start_share: float = 0.0      # share of random resets placed on the line (0: the paper's starts only)
     line_start_speed_min: float = 0.85 # speed at a line start: the line's speed times U(this, 1)
     line_start_seconds: float = 20.0   # episode length after a line start (s)
+    line_start_braking_share: float = 0.0  # share of line starts drawn in the line's braking zones only
+                                       # (the rest uniformly along the lap; 0: uniform, the random stream as before)
     stuck_seconds: float = 5.0
     # timing
     timing: str = "sync"               # sync | realtime
@@ -87,6 +89,8 @@ class EnvConfig:
                 raise ValueError(f"{name} must lie in [0, 100], got {v}")
         if not 0.0 <= self.line_start_share <= 1.0:
             raise ValueError(f"line_start_share must lie in [0, 1], got {self.line_start_share}")
+        if not 0.0 <= self.line_start_braking_share <= 1.0:
+            raise ValueError(f"line_start_braking_share must lie in [0, 1], got {self.line_start_braking_share}")
         if not 0.0 < self.line_start_speed_min <= 1.0:
             raise ValueError(f"line_start_speed_min must lie in (0, 1], got {self.line_start_speed_min}")
         if self.line_start_seconds < 0.1:

@@ -64,6 +64,12 @@ def as_actions(actions, shape: tuple[int, ...]) -> np.ndarray:
     return np.clip(a, -1.0, 1.0)
 
 
+# a line's braking zone (`LineStarts.braking_zones`, EnvConfig.line_start_braking_share): its speed
+# falls by more than this within the next BRAKING_AHEAD_M (m/s, m)
+BRAKING_DROP_MPS = 2.0
+BRAKING_AHEAD_M = 100.0
+
+
 @dataclass(frozen=True)
 class LineStarts:
     """A line to start cars on (`EnvConfig.line_start_share`): at centre-line stations `s` (m,
@@ -89,6 +95,13 @@ class LineStarts:
         for k, a in zip(("s", "offset", "speed", "heading_offset"), arrays):
             object.__setattr__(self, k, a)
 
+    def braking_zones(self, drop_mps: float = BRAKING_DROP_MPS, ahead_m: float = BRAKING_AHEAD_M) -> np.ndarray:
+        """Indices of the stations in a braking zone: the line's speed falls by more than `drop_mps`
+        within the next `ahead_m` (so a zone begins before its braking point, on the approach)."""
+        ahead = np.searchsorted(self.s, self.s + ahead_m, side="right")     # the window ends at the last station
+        lowest = np.array([self.speed[i:j].min() for i, j in enumerate(ahead)])
+        return np.flatnonzero(lowest < self.speed - drop_mps)
+
     def at(self, s: float) -> tuple[float, float, float]:
         """(offset, speed, heading_offset) at station s (linear interpolation; s within the stations' span)."""
         return tuple(float(np.interp(s, self.s, a)) for a in (self.offset, self.speed, self.heading_offset))
@@ -111,6 +124,7 @@ class RaceCore:
         self.steps = np.zeros(self.n, dtype=np.int64)
         self.max_steps = np.full(self.n, cfg.max_steps, dtype=np.int64)   # per car: line starts run shorter
         self.line_starts: LineStarts | None = None
+        self.braking_stations = np.zeros(0, dtype=np.int64)
         self.steer_hist = np.zeros((self.n, 3))
         self.prev = {"progress": np.zeros(self.n), "off": np.zeros(self.n), "wall": np.zeros(self.n),
                      "z": np.zeros(self.n)}
@@ -134,6 +148,7 @@ class RaceCore:
         if starts is not None and not isinstance(starts, LineStarts):
             raise TypeError(f"set_line_starts takes a LineStarts or None, got {type(starts).__name__}")
         self.line_starts = starts
+        self.braking_stations = starts.braking_zones() if starts is not None else np.zeros(0, dtype=np.int64)
 
     def _line_start(self, rng: np.random.Generator) -> tuple[float, float, float, float]:
         """(s, offset, speed, heading_offset) of a random start on the line, at U(speed_min, 1) of its speed."""
@@ -142,12 +157,21 @@ class RaceCore:
             raise ValueError(f"line_start_share is {cfg.line_start_share} but no line was given to start on: call "
                              "set_line_starts(LineStarts(...)) on the env first (the trainer passes the reference "
                              "lap's, pixelracer.train.starts.reference_line_starts)")
-        s = rng.uniform(ls.s[0], ls.s[-1])
+        s = self._line_start_station(rng)
         offset, speed, dpsi = ls.at(s)
         speed *= rng.uniform(cfg.line_start_speed_min, 1.0)
         wl, wr = (float(a[0]) for a in self.track.width(np.array([s])))
         offset = float(np.clip(offset + rng.uniform(-0.5, 0.5), -wr + 1.0, wl - 1.0))
         return s, offset, speed, dpsi
+
+    def _line_start_station(self, rng: np.random.Generator) -> float:
+        """A station for a line start: with `line_start_braking_share`, that share in the line's braking
+        zones (uniform over their stations' intervals), the rest uniform along the line."""
+        ls, share = self.line_starts, self.cfg.line_start_braking_share
+        if share > 0 and len(self.braking_stations) and rng.random() < share:
+            i = int(self.braking_stations[rng.integers(len(self.braking_stations))])
+            return float(rng.uniform(ls.s[i], ls.s[min(i + 1, len(ls.s) - 1)]))
+        return float(rng.uniform(ls.s[0], ls.s[-1]))
 
     def reset_car(self, i: int, options: dict | None = None) -> None:
         """Place car i: the paper's random start (or, with `line_start_share`, at times a start on the
