@@ -73,8 +73,10 @@ def _ray_pids() -> set[int]:
     return {int(x) for x in r.stdout.split()}
 
 
-def test_ctrl_c_shuts_down_and_leaves_no_ray_processes(tmp_path):
-    """A CLI run with its own local Ray, interrupted like a terminal Ctrl-C (SIGINT to its process group)."""
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_ctrl_c_shuts_down_and_leaves_no_ray_processes(tmp_path, how):
+    """A CLI run with its own local Ray, interrupted like a terminal Ctrl-C (SIGINT to its process group)
+    or stopped like `kill PID` (SIGTERM to the process): a checkpoint, a summary, no Ray left."""
     before = _ray_pids()
     out = str(tmp_path / "cli")
     args = ["train", "--track", "oval", "--car", "alfa_romeo_4c", "--tyre", "sport_medium", "--condition", "day_clear",
@@ -92,7 +94,10 @@ def test_ctrl_c_shuts_down_and_leaves_no_ray_processes(tmp_path):
             time.sleep(0.5)                                 # the first epoch's checkpoint: training runs
         assert proc.poll() is None, proc.communicate()
         assert _ray_pids() - before, "the run started no Ray processes"
-        os.killpg(proc.pid, signal.SIGINT)
+        if how == "ctrl-c":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
         stdout, stderr = proc.communicate(timeout=90)
     finally:
         if proc.poll() is None:
@@ -100,6 +105,7 @@ def test_ctrl_c_shuts_down_and_leaves_no_ray_processes(tmp_path):
     assert proc.returncode == 0, stderr[-3000:]
     summary = json.loads(stdout[stdout.index("{"):])
     assert summary["interrupted"] and summary["grad_steps"] >= 20
+    assert ("SIGINT" if how == "ctrl-c" else "SIGTERM") + ": stopping training" in stderr
     assert load_checkpoint(os.path.join(out, "last.pt"))["reason"] == "interrupted"
     deadline = time.time() + 30
     while time.time() < deadline and (_ray_pids() - before):
@@ -183,3 +189,15 @@ def test_killed_worker_is_restarted(ray_local, tmp_path, sync):
     acc = EventAccumulator(os.path.join(out, "tb"))
     acc.Reload()
     assert max(e.value for e in acc.Scalars("workers/restarts")) == 1
+
+
+def test_stop_request_records_a_signal_instead_of_raising():
+    from pixelracer.train.distributed import StopRequest
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with StopRequest() as stop:
+        assert stop.active and stop.signal is None
+        signal.raise_signal(signal.SIGINT)                  # no KeyboardInterrupt
+        signal.raise_signal(signal.SIGTERM)                 # the first signal is the one kept
+        assert stop.signal == "SIGINT"
+    assert not stop.active
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

@@ -27,8 +27,9 @@ in worker order, the learner takes its gradient steps, publishes, and again (the
 Faults: a collect (or evaluate) call that fails because its worker died (`RayActorError`) or raised
 (`RayTaskError`) gets its worker killed and replaced by a new actor with the current weights; its
 first chunk is marked fresh, so the replay cuts those streams and keeps everything already stored.
-Restarts are counted (`workers/restarts`, the summary and the checkpoint). Ctrl-C: a checkpoint,
-every actor killed, and the local Ray instance (when this run started it) shut down.
+Restarts are counted (`workers/restarts`, the summary and the checkpoint). Ctrl-C or SIGTERM: the
+loop ends at its next check (`StopRequest`), then a checkpoint, every actor killed, and the local Ray
+instance (when this run started it) shut down.
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ import math
 import os
 import signal
 import statistics
+import sys
 import threading
 import time
 
@@ -77,6 +79,42 @@ def _sigint_deferred():
         signal.signal(signal.SIGINT, old)
     if got:
         raise KeyboardInterrupt
+
+
+class StopRequest:
+    """Ctrl-C (SIGINT) and SIGTERM inside the block as a request to stop, not an exception.
+
+    The handler only records the first signal; the training loop sees it at its next check and ends
+    as it would at its budget. A KeyboardInterrupt raised at an arbitrary point could unwind through
+    Ray's own code (a `ray.wait` or `ray.put` half done) and leave the shutdown waiting; and Ray's
+    driver replaces SIGTERM's handler with one that exits without a checkpoint. Main thread only
+    (elsewhere the block changes nothing)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signal: str | None = None          # the name of the first signal received, if any
+        self._old: dict = {}
+
+    @property
+    def active(self) -> bool:
+        return bool(self._old)
+
+    def _record(self, signum, frame) -> None:
+        if self.signal is None:
+            self.signal = signal.Signals(signum).name
+            sys.stderr.write(f"\n{self.signal}: stopping training (checkpoint, then the workers shut down)\n")
+
+    def __enter__(self) -> "StopRequest":
+        if threading.current_thread() is threading.main_thread():
+            self._old = {sig: signal.signal(sig, self._record) for sig in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+        return False
 
 
 def init_ray(cfg: TrainConfig) -> bool:
@@ -331,7 +369,8 @@ class DistributedTrainer:
             else:
                 self._say(_epoch_line(entry))
             self.writer.flush()
-        with _sigint_deferred():
+        # a stop request only flags itself; otherwise hold a Ctrl-C until the checkpoint is written
+        with contextlib.nullcontext() if self.stop.active else _sigint_deferred():
             self._checkpoint("epoch")
             if self.cfg.keeps_policy_at(st["grad_steps"], self.cfg.epoch_steps):
                 keep_policy(self.cfg.out, self._payload("kept"))
@@ -398,6 +437,8 @@ class DistributedTrainer:
 
     def _done(self) -> bool:
         cfg = self.cfg
+        if self.stop.signal is not None:
+            return True
         if cfg.epochs and self.state["epoch"] >= cfg.epochs:
             return True
         return self.budget_s is not None and time.perf_counter() - self.start_wall >= self.budget_s
@@ -506,6 +547,8 @@ class DistributedTrainer:
         self.start_wall = time.perf_counter() - self.state["wall_s"]
         interrupted, failed = False, None
         started_ray = False
+        self.stop = StopRequest()
+        on_main = threading.current_thread() is threading.main_thread()
         old_handler = signal.getsignal(signal.SIGINT)
         t_start = time.perf_counter()
         startup_s = 0.0
@@ -520,15 +563,21 @@ class DistributedTrainer:
                                                                 self.state["grad_steps"])
             self.run_t0 = time.perf_counter()
             self.bar = _progress(self.budget_s, cfg.progress)
-            (self._loop_sync if cfg.sync else self._loop_async)()
-            self._drain_evals()
-        except KeyboardInterrupt:
+            with self.stop:                                 # from here a Ctrl-C or SIGTERM ends the loop
+                (self._loop_sync if cfg.sync else self._loop_async)()
+                if self.stop.signal is None:
+                    self._drain_evals()
+            interrupted = self.stop.signal is not None
+        except KeyboardInterrupt:                           # before the loop (or from a callback)
             interrupted = True
         except BaseException as exc:
             failed = exc
             raise
         finally:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)    # a second Ctrl-C must not leave Ray behind
+            # a second Ctrl-C or SIGTERM must not leave Ray behind
+            old_term = signal.signal(signal.SIGTERM, signal.SIG_IGN) if on_main else None
+            if on_main:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
             t_end = time.perf_counter()
             run_s = t_end - getattr(self, "run_t0", t_end)
             try:
@@ -546,7 +595,10 @@ class DistributedTrainer:
                     if started_ray:
                         ray.shutdown()
                 finally:
-                    signal.signal(signal.SIGINT, old_handler)
+                    if on_main:
+                        signal.signal(signal.SIGINT, old_handler)
+                    if old_term is not None:
+                        signal.signal(signal.SIGTERM, old_term)
                     self.writer.close()
                     if self.bar is not None:
                         self.bar.close()
