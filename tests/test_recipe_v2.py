@@ -23,6 +23,10 @@ RUN_ONLY = {"out", "seed", "threads", "branch_from", "branched_from", "parameter
             "pedal_noise_late_share", "epochs", "lr_decay_start_step"}
 
 
+# options added to the env after the shipped runs, with the defaults that keep the old behaviour
+_ADDED_SINCE = {"env_config": {"line_start_braking_share": 0.0}}
+
+
 def _differences(resolved: dict, shipped: dict) -> dict:
     """{key: (recipe's, shipped run's)} over the config keys, nested dicts key by key, JSON strings parsed."""
     out = {}
@@ -31,8 +35,10 @@ def _differences(resolved: dict, shipped: dict) -> dict:
         if k == "env_options":
             a, b = (json.loads(v) if v else None for v in (a, b))
         if isinstance(a, dict) and isinstance(b, dict):
+            added = _ADDED_SINCE.get(k, {})             # options added after the run, at their defaults
             out.update({f"{k}.{kk}": (a.get(kk), b.get(kk)) for kk in set(a) | set(b)
-                        if json.dumps(a.get(kk)) != json.dumps(b.get(kk))})
+                        if json.dumps(a.get(kk)) != json.dumps(b.get(kk))
+                        and not (kk not in b and kk in added and json.dumps(a.get(kk)) == json.dumps(added[kk]))})
         elif a != b:
             out[k] = (a, b)
     return out
