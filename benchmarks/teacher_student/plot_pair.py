@@ -61,7 +61,7 @@ def main() -> None:
         if not sep:
             raise SystemExit(f"expected LABEL=history.json, got {spec!r}")
         runs.append((label, epochs(path)))
-    for name, x_of, xlabel in (("wall", lambda e: e["wall_s"] / 3600.0, "wall clock (h, alone on 2 cores)"),
+    for name, x_of, xlabel in (("wall", lambda e: e["wall_s"] / 3600.0, "wall clock (h)"),
                                ("grad", lambda e: e["grad_steps"] / 1000.0, "gradient steps (thousands)")):
         fig, ax = plt.subplots(figsize=(8, 4.5))
         draw(ax, runs, x_of, xlabel, args.builtin_ai, args.reference)

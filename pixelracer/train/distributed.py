@@ -34,7 +34,6 @@ instance (when this run started it) shut down.
 from __future__ import annotations
 
 import collections
-import contextlib
 import logging
 import math
 import os
@@ -63,22 +62,6 @@ EVAL_DRAIN_TIMEOUT_S = 900.0
 
 def _warn(msg: str) -> None:
     log.warning(msg)          # without logging configured, Python's last-resort handler prints it to stderr
-
-
-@contextlib.contextmanager
-def _sigint_deferred():
-    """Hold a Ctrl-C that arrives inside the block (a checkpoint being written) until it ends."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    got = []
-    old = signal.signal(signal.SIGINT, lambda *a: got.append(True))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
-    if got:
-        raise KeyboardInterrupt
 
 
 class StopRequest:
@@ -369,11 +352,10 @@ class DistributedTrainer:
             else:
                 self._say(_epoch_line(entry))
             self.writer.flush()
-        # a stop request only flags itself; otherwise hold a Ctrl-C until the checkpoint is written
-        with contextlib.nullcontext() if self.stop.active else _sigint_deferred():
-            self._checkpoint("epoch")
-            if self.cfg.keeps_policy_at(st["grad_steps"], self.cfg.epoch_steps):
-                keep_policy(self.cfg.out, self._payload("kept"))
+        # a Ctrl-C here only flags a stop (StopRequest): the checkpoint is written whole
+        self._checkpoint("epoch")
+        if self.cfg.keeps_policy_at(st["grad_steps"], self.cfg.epoch_steps):
+            keep_policy(self.cfg.out, self._payload("kept"))
 
     def _request_eval(self, index: int, wref, version: int) -> None:
         busy = set(self.eval_inflight.values())
