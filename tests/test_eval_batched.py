@@ -245,3 +245,28 @@ def test_eval_errors_are_one_line(checkpoints, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "pooled checkpoints must drive the same task" in err and "day_clear" in err and "night" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_checkpoint_drives_on_the_fixed_torch_thread_count(checkpoints, monkeypatch):
+    """Another thread count rounds a policy's actions differently (and can flip a lap at the grip limit):
+    the evaluation drives on EVAL_TORCH_THREADS whatever the caller set, and gives the caller's count back."""
+    import pixelracer.train.checkpoint as ckmod
+    from pixelracer.analysis.checkpoint_eval import EVAL_TORCH_THREADS, evaluate_checkpoint
+    real, seen = ckmod.policy_from_checkpoint, set()
+
+    class Spy(CourseFollower):
+        def act(self, obs, deterministic=True):
+            seen.add(torch.get_num_threads())
+            return super().act(obs, deterministic)
+
+    monkeypatch.setattr(ckmod, "policy_from_checkpoint", lambda path, device="cpu", weights="average":
+                        (Spy(), real(path, device, weights)[1]))
+    before = torch.get_num_threads()
+    caller = 1 if EVAL_TORCH_THREADS != 1 else 3
+    try:
+        torch.set_num_threads(caller)
+        ev = evaluate_checkpoint(checkpoints[0], laps=2, cars=2, max_lap_s=5.0)
+        assert torch.get_num_threads() == caller
+    finally:
+        torch.set_num_threads(before)
+    assert seen == {EVAL_TORCH_THREADS} and ev.entry["torch_threads"] == EVAL_TORCH_THREADS

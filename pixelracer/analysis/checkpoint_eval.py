@@ -14,9 +14,10 @@ from __future__ import annotations
 import json
 import os
 import uuid
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 from .evaluate import BatchedLaps, batched_flying_laps
 from .lapstats import lap_statistics, plot_lap_distributions
@@ -24,6 +25,14 @@ from .lapstats import lap_statistics, plot_lap_distributions
 MAX_DEFAULT_CARS = 10
 EVAL_JSON = "eval.json"
 EVAL_PLOT = "laps.png"
+EVAL_TORCH_THREADS = 2
+"""Torch threads while a checkpoint's policy drives its laps, whatever the caller's setting or the machine's
+cores: torch splits a convolution's and a matrix product's sums by thread, so another thread count rounds the
+actions differently, and a vision policy's lap at the grip limit can turn on that (measured, 2026-12-22: a
+Tokyo vision policy's ten laps were 10/10 valid on one thread and 9/10 on two, the first eight laps equal;
+`policies/monza_vision.pt` 108.81 s on one thread, 108.88 s on two). Two is the count every shipped policy's
+evaluation was measured with (the torch default on the project's 2-core VMs), so those numbers hold on any
+machine with the same kind of CPU."""
 
 
 def default_cars(laps: int) -> int:
@@ -82,8 +91,9 @@ def evaluate_checkpoint(checkpoint: str | LoadedCheckpoint, laps: int = 10, cars
     to `cars` cars at once."""
     cars = _check_counts(laps, cars)
     lc = checkpoint if isinstance(checkpoint, LoadedCheckpoint) else load(checkpoint, weights)
-    batch = batched_flying_laps(lc.env_cfg, lc.policy, laps, cars, max_lap_s=max_lap_s, seed=seed,
-                                trajectories=trajectories)
+    with torch_threads(EVAL_TORCH_THREADS):
+        batch = batched_flying_laps(lc.env_cfg, lc.policy, laps, cars, max_lap_s=max_lap_s, seed=seed,
+                                    trajectories=trajectories)
     res = batch.summary()
     ck = lc.ck
     state = ck.get("train_state", {})
@@ -94,9 +104,23 @@ def evaluate_checkpoint(checkpoint: str | LoadedCheckpoint, laps: int = 10, cars
         "laps_requested": laps, "cars": len(batch.results), **_lap_fields(res),
         "progress_m": res["progress_m"], "stop_reason": res["stop_reason"], "stop": res["stop"],
         "protocol": res["protocol"], "per_car": res["cars"], "eval_wall_s": res["eval_wall_s"],
+        "torch_threads": EVAL_TORCH_THREADS,
     }
     return CheckpointLaps(path=lc.path, entry=entry, batch=batch, task=lc.task, weights=lc.policy.weights,
                           overrides={k: getattr(lc.env_cfg, k) for k in ("track", "car", "tyre")})
+
+
+@contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run the block with `n` torch threads, then give the caller's count back (a training that selects
+    its kept policies at its end goes on with its own)."""
+    import torch
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _lap_fields(res: dict) -> dict:
@@ -157,6 +181,7 @@ def pool(evaluated: Sequence[CheckpointLaps], ref: dict) -> dict:
         "stats": lap_statistics(valid_times, references),
         "reference": ref, **compare(res, ref),
         "eval_wall_s": round(sum(e["eval_wall_s"] for e in entries), 3),
+        "torch_threads": _common([e["torch_threads"] for e in entries]),
         "checkpoints": entries,
     }
 
