@@ -66,6 +66,8 @@ def test_select_ranks_the_candidates_and_exports_the_choice(run_with_kept_polici
     names = sorted(r["checkpoint"].rsplit("/", 1)[1] for r in result["rows"])
     assert names == ["last.pt", "step_40.pt"]                      # no best.pt without evaluations
     assert all(r["laps_requested"] == 1 for r in result["rows"])
+    from pixelracer.analysis.checkpoint_eval import EVAL_TORCH_THREADS
+    assert result["torch_threads"] == EVAL_TORCH_THREADS         # what the laps were driven on, recorded
     # 5 s is no lap on the oval: nothing qualifies, nothing is exported, and the command says so
     assert result["chosen"] is None and rc == 1 and not exported.exists()
     assert "no candidate drove every lap valid" in printed.err

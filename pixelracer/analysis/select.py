@@ -73,9 +73,10 @@ def select_policy(paths: Sequence[str], laps: int = 10, cars: int | None = None,
     """Drive every checkpoint in `paths` the same `laps` flying laps and rank them (`rank_rows`).
 
     Returns {'rows' (ranked), 'chosen' (the first qualified checkpoint, or None), 'laps', 'seed',
-    'weights', 'reference' (the task's reference and built-in AI times)}. on_row(i, n, row) is
+    'weights', 'torch_threads' (what the policies drove on), 'reference' (the task's reference and built-in
+    AI times)}. on_row(i, n, row) is
     called after each checkpoint (progress)."""
-    from .checkpoint_eval import check_same_task, evaluate_checkpoint, load
+    from .checkpoint_eval import EVAL_TORCH_THREADS, check_same_task, evaluate_checkpoint, load
     if not paths:
         raise ValueError("give at least one checkpoint to select from")
     rows, first = [], None
@@ -93,4 +94,4 @@ def select_policy(paths: Sequence[str], laps: int = 10, cars: int | None = None,
     ranked = rank_rows(rows)
     chosen = ranked[0]["checkpoint"] if ranked[0]["qualifies"] else None
     return {"rows": ranked, "chosen": chosen, "laps": laps, "seed": seed, "weights": weights,
-            "reference": reference}
+            "torch_threads": EVAL_TORCH_THREADS, "reference": reference}
