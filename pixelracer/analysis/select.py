@@ -74,8 +74,7 @@ def select_policy(paths: Sequence[str], laps: int = 10, cars: int | None = None,
 
     Returns {'rows' (ranked), 'chosen' (the first qualified checkpoint, or None), 'laps', 'seed',
     'weights', 'torch_threads' (what the policies drove on), 'reference' (the task's reference and built-in
-    AI times)}. on_row(i, n, row) is
-    called after each checkpoint (progress)."""
+    AI times)}. on_row(i, n, row) is called after each checkpoint (progress)."""
     from .checkpoint_eval import EVAL_TORCH_THREADS, check_same_task, evaluate_checkpoint, load
     if not paths:
         raise ValueError("give at least one checkpoint to select from")
