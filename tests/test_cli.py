@@ -1,5 +1,10 @@
 """The command line: `pixelracer info` and `pixelracer bench sim` from an installed package."""
 import json
+import os
+import subprocess
+import sys
+
+import pytest
 
 from pixelracer.cli import main
 
@@ -25,3 +30,28 @@ def test_bench_sim_prints_json(capsys):
 def test_unknown_track_is_a_clear_cli_error(capsys):
     assert main(["bench", "sim", "--track", "nowhere", "--seconds", "0.1"]) == 2
     assert "unknown track 'nowhere'" in capsys.readouterr().err
+
+
+def test_idle_threads_sleep_for_evaluations_not_for_training(monkeypatch):
+    import sys as _sys
+    from pixelracer.cli import quiet_idle_threads
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    monkeypatch.delitem(_sys.modules, "torch")          # as in a fresh `pixelracer` process
+    assert not quiet_idle_threads(["train", "--epochs", "1"]) and "OMP_WAIT_POLICY" not in os.environ
+    assert not quiet_idle_threads(["bench", "learner"]) and not quiet_idle_threads([])
+    assert quiet_idle_threads(["eval", "--checkpoint", "x.pt"]) and os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")      # the caller's choice wins
+    assert not quiet_idle_threads(["select", "--run", "r"]) and os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+
+
+@pytest.mark.parametrize("command, spin", [("eval", "0"), ("train", "300000")])
+def test_the_wait_policy_reaches_torchs_openmp(command, spin):
+    """libgomp's own report of its settings (OMP_DISPLAY_ENV): no spinning for an evaluation."""
+    code = f"from pixelracer.cli import quiet_idle_threads; quiet_idle_threads([{command!r}]); import torch"
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_DISPLAY_ENV": "VERBOSE"},
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    if "GOMP_SPINCOUNT" not in out.stderr:
+        pytest.skip("torch's OpenMP runtime is not libgomp")
+    assert f"GOMP_SPINCOUNT = '{spin}'" in out.stderr

@@ -48,3 +48,41 @@ def test_video_of_an_exported_policy(tiny_checkpoint, tmp_path, capsys):
         assert im.n_frames == 10 and im.size == (96, 48)       # ego view beside the track map
     assert main(["video", "--checkpoint", str(policy), "--track", "monza", "--out", str(tmp_path / "x.gif")]) == 2
     assert "trained on" in capsys.readouterr().err
+
+
+def test_average_of_policies_is_the_mean_of_their_weights(tmp_path, capsys):
+    """Two runs of the same config (different seeds) stand in for two kept policies of one run."""
+    paths = []
+    for seed in (0, 1):
+        out = tmp_path / f"run{seed}"
+        cfg = TrainConfig(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium",
+                          condition="day_clear", agent="privileged", epochs=1, grad_steps_per_epoch=5,
+                          warmup_steps=300, num_envs=2, batch_size=16, eval_laps=0, threads=1,
+                          replay_capacity=5_000, progress=False, seed=seed, out=str(out))
+        paths.append(train(cfg)["checkpoint"])
+    avg = tmp_path / "avg.pt"
+    assert main(["export", "--checkpoint", *paths, "--out", str(avg)]) == 0
+    assert "weight average of 2 policies" in capsys.readouterr().out
+    saved = torch.load(avg, weights_only=False)
+    a, b = (torch.load(p, weights_only=False)["learner"] for p in paths)
+    for name in ("actor", "avg_actor"):
+        for k, v in saved["learner"][name].items():
+            assert torch.allclose(v, (a[name][k] + b[name][k]) / 2)
+        assert not torch.equal(a[name]["head.0.weight"], b[name]["head.0.weight"])   # the mean is not either one
+    assert len(saved["averaged_from"]) == 2 and set(saved["learner"]) == {"actor", "avg_actor"}
+    pol, _ = policy_from_checkpoint(str(avg))
+    obs = {"proprio": np.zeros((2, 17), np.float32), "course": np.zeros((2, 531), np.float32)}
+    assert pol.act(obs, deterministic=True).shape == (2, 2)
+
+
+def test_average_refuses_policies_of_different_tasks(tiny_checkpoint, tmp_path, capsys):
+    other = tmp_path / "other"
+    cfg = TrainConfig(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_soft", condition="day_clear",
+                      agent="privileged", epochs=1, grad_steps_per_epoch=2, warmup_steps=300, num_envs=2,
+                      batch_size=16, eval_laps=0, threads=1, replay_capacity=5_000, progress=False, out=str(other))
+    path = train(cfg)["checkpoint"]
+    assert main(["export", "--checkpoint", tiny_checkpoint, path, "--out", str(tmp_path / "a.pt")]) == 2
+    assert "differs" in capsys.readouterr().err and not (tmp_path / "a.pt").exists()
+    assert main(["export", "--checkpoint", tiny_checkpoint, tiny_checkpoint, "--with-critics",
+                 "--out", str(tmp_path / "b.pt")]) == 2
+    assert "weight average" in capsys.readouterr().err

@@ -113,6 +113,57 @@ def export_policy(checkpoint: str, out: str, with_critics: bool = False) -> dict
             "grad_steps": state.get("grad_steps"), "epoch": state.get("epoch")}
 
 
+# What must agree between checkpoints for their weights to be averaged: the same network and the same task.
+_SAME_FOR_AVERAGE = ("agent_config", "obs_shapes", "proprio_names", "env_config")
+
+
+def average_policies(checkpoints: list[str], out: str) -> dict:
+    """Write the weight average of several policies of one run to `out` (a policy-only file, atomically).
+
+    The actor is the element-wise mean of the checkpoints' actors and the averaged actor the mean of
+    their averaged actors (each checkpoint counts once), so the file drives a policy between them, as
+    stochastic weight averaging does (Izmailov et al. 2018). Meant for the policies one run kept a few
+    thousand steps apart (OUT/policies/step_N.pt); every checkpoint must have the same agent config,
+    observation shapes, proprio names and env config. The rest (run config, counters) is the last
+    checkpoint's, and `averaged_from` lists the sources. Returns a summary like `export_policy`."""
+    if len(checkpoints) < 2:
+        raise ValueError(f"averaging needs two checkpoints or more, got {len(checkpoints)}")
+    cks = [load_checkpoint(p) for p in checkpoints]
+    first = cks[0]
+    for path, ck in zip(checkpoints[1:], cks[1:]):
+        for key in _SAME_FOR_AVERAGE:
+            if ck.get(key) != first.get(key):
+                raise ValueError(f"{path!r} differs from {checkpoints[0]!r} in its {key}: only policies of the "
+                                 f"same network and task can be averaged")
+    payload = policy_payload(cks[-1], source=checkpoints[-1])
+    for name in POLICY_KEYS:
+        states = [ck["learner"].get(name, ck["learner"]["actor"]) for ck in cks]
+        payload["learner"][name] = _mean_state(states, name, checkpoints)
+    payload["averaged_from"] = [os.path.abspath(p) for p in checkpoints]
+    payload["exported_from"] = None
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    atomic_torch_save(payload, out)
+    state = payload["train_state"]
+    return {"checkpoint": out, "bytes": os.path.getsize(out), "kept": sorted(payload["learner"]),
+            "grad_steps": state.get("grad_steps"), "epoch": state.get("epoch"),
+            "averaged_from": payload["averaged_from"],
+            "averaged_grad_steps": [ck.get("train_state", {}).get("grad_steps") for ck in cks]}
+
+
+def _mean_state(states: list[dict], name: str, paths: list[str]) -> dict:
+    keys = list(states[0])
+    for path, st in zip(paths[1:], states[1:]):
+        if list(st) != keys or any(st[k].shape != states[0][k].shape for k in keys):
+            raise ValueError(f"{path!r}: its {name} weights do not have the layout of {paths[0]!r}'s")
+    mean = {}
+    for k in keys:
+        if states[0][k].is_floating_point():
+            mean[k] = torch.stack([st[k].float() for st in states]).mean(0).to(states[0][k].dtype)
+        else:  # integer buffers (none in today's networks) are the last checkpoint's
+            mean[k] = states[-1][k].clone()
+    return mean
+
+
 KEPT_POLICIES_DIR = "policies"
 
 
