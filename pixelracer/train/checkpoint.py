@@ -105,7 +105,10 @@ def export_policy(checkpoint: str, out: str, with_critics: bool = False) -> dict
     and the analysis commands load it like any checkpoint. with_critics: keep the critics and target
     critics too (a teacher file: `pixelracer train --teacher FILE` starts a student's critics from
     them). Returns a summary (sizes, what was kept)."""
-    payload = policy_payload(load_checkpoint(checkpoint), with_critics, source=checkpoint)
+    return _write_policy(policy_payload(load_checkpoint(checkpoint), with_critics, source=checkpoint), out)
+
+
+def _write_policy(payload: dict, out: str) -> dict:
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     atomic_torch_save(payload, out)
     state = payload["train_state"]
@@ -141,12 +144,7 @@ def average_policies(checkpoints: list[str], out: str) -> dict:
         payload["learner"][name] = _mean_state(states, name, checkpoints)
     payload["averaged_from"] = [os.path.abspath(p) for p in checkpoints]
     payload["exported_from"] = None
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    atomic_torch_save(payload, out)
-    state = payload["train_state"]
-    return {"checkpoint": out, "bytes": os.path.getsize(out), "kept": sorted(payload["learner"]),
-            "grad_steps": state.get("grad_steps"), "epoch": state.get("epoch"),
-            "averaged_from": payload["averaged_from"],
+    return {**_write_policy(payload, out), "averaged_from": payload["averaged_from"],
             "averaged_grad_steps": [ck.get("train_state", {}).get("grad_steps") for ck in cks]}
 
 
