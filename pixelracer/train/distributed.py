@@ -50,7 +50,8 @@ from ..agent import QRSAC, SequenceReplay, capacity_for_budget, check_fits, need
 from ..agent.replay import obs_specs_from_space
 from .checkpoint import atomic_json, atomic_torch_save, keep_policy, load_checkpoint
 from .config import TrainConfig
-from .loop import _epoch_line, _progress, _Writer, end_of_epoch, learning_starts, prepare_run_folder, record_eval
+from .loop import (_epoch_line, _progress, _Writer, end_of_epoch, learning_starts, prepare_run_folder, progress_budget,
+                   progress_position, record_eval)
 from .workers import eval_actor_class, rollout_actor_class
 
 log = logging.getLogger("pixelracer.train.distributed")
@@ -432,7 +433,7 @@ class DistributedTrainer:
         if self.bar is not None and now - self._last_bar >= 0.5:
             self._last_bar = now
             st = self.state
-            self.bar.n = int(now - self.start_wall) if self.budget_s else st["grad_steps"]
+            self.bar.update(progress_position(self.bar_unit, now - self.start_wall, st["grad_steps"]) - self.bar.n)
             self.bar.set_postfix(epoch=st["epoch"], env=st["env_steps"], grad=st["grad_steps"],
                                  lag=(int(np.median(self.lags)) if self.lags else None),
                                  restarts=st["worker_restarts"], refresh=False)
@@ -525,6 +526,7 @@ class DistributedTrainer:
         self.budget_s = cfg.hours * 3600.0 if cfg.hours > 0 else None
         self.epoch_grad = self.state["grad_steps"] - self.state["epoch"] * cfg.epoch_steps
         self.bar = None
+        self.bar_unit = "step"
         self._last_bar = 0.0
         self.start_wall = time.perf_counter() - self.state["wall_s"]
         interrupted, failed = False, None
@@ -544,7 +546,9 @@ class DistributedTrainer:
             self.t_window, self.env_window, self.grad_window = (time.perf_counter(), self.state["env_steps"],
                                                                 self.state["grad_steps"])
             self.run_t0 = time.perf_counter()
-            self.bar = _progress(self.budget_s, cfg.progress)
+            bar_total, self.bar_unit = progress_budget(cfg)
+            self.bar = _progress(bar_total, self.bar_unit,
+                                 progress_position(self.bar_unit, self.state["wall_s"], self.state["grad_steps"]), cfg.progress)
             with self.stop:                                 # from here a Ctrl-C or SIGTERM ends the loop
                 (self._loop_sync if cfg.sync else self._loop_async)()
                 if self.stop.signal is None:

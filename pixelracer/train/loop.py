@@ -65,16 +65,32 @@ class _Writer:
             self.w.close()
 
 
-def _progress(total_s: float | None, enabled: bool):
+def progress_budget(cfg: TrainConfig) -> tuple[int | None, str]:
+    """What the progress bar counts, as (total, unit): seconds for a wall-clock budget (`--hours`, which
+    ends the run first when both are given), else gradient steps, out of `--epochs` x the epoch's steps
+    when there is an epoch budget and with no total (no ETA) when neither is set."""
+    if cfg.hours > 0:
+        return int(cfg.hours * 3600.0), "s"
+    if cfg.epochs:
+        return cfg.epochs * cfg.epoch_steps, "step"
+    return None, "step"
+
+
+def progress_position(unit: str, elapsed_s: float, grad_steps: int) -> int:
+    """The bar's position: whole seconds of training for a `s` bar, gradient steps otherwise."""
+    return int(elapsed_s) if unit == "s" else int(grad_steps)
+
+
+def _progress(total: int | None, unit: str, initial: int, enabled: bool):
     if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=int(total_s) if total_s else None, unit="s", desc="training", dynamic_ncols=True,
-                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt}s [{elapsed}<{remaining}] {postfix}" if total_s else None,
-                file=sys.stderr)
+    bar_format = ("{l_bar}{bar}| {n_fmt}/{total_fmt} " + unit + " [{elapsed}<{remaining}] {postfix}") if total else None
+    return tqdm(total=total, initial=min(initial, total) if total else initial, unit=unit, desc="training",
+                dynamic_ncols=True, bar_format=bar_format, file=sys.stderr)
 
 
 def _raise_interrupt(signum, frame):
@@ -253,7 +269,8 @@ def train(cfg: TrainConfig) -> dict:
     budget_s = cfg.hours * 3600.0 if cfg.hours > 0 else None
     snapshot_steps = cfg.snapshot_step_list()
     start_wall = time.perf_counter() - state["wall_s"]
-    bar = _progress(budget_s, cfg.progress)
+    bar_total, bar_unit = progress_budget(cfg)
+    bar = _progress(bar_total, bar_unit, progress_position(bar_unit, state["wall_s"], state["grad_steps"]), cfg.progress)
     chunk_transitions = cfg.num_envs * cfg.chunk_steps
     grad_debt = 0.0
     metrics_acc: dict[str, list[float]] = {}
@@ -321,7 +338,8 @@ def train(cfg: TrainConfig) -> dict:
                     break
             collector.set_weights(learner.policy_weights())
             if bar is not None:
-                bar.n = int(time.perf_counter() - start_wall) if budget_s else state["grad_steps"]
+                position = progress_position(bar_unit, time.perf_counter() - start_wall, state["grad_steps"])
+                bar.update(position - bar.n)
                 bar.set_postfix(epoch=state["epoch"], env=state["env_steps"], grad=state["grad_steps"], refresh=False)
                 bar.refresh()
             if epoch_grad >= cfg.epoch_steps:
