@@ -110,7 +110,7 @@ def test_select_options_are_checked():
 
 
 def test_the_run_exports_its_fastest_valid_kept_policy_once(tmp_path):
-    shipped = "policies/tokyo_privileged.pt"                # 81.0 s laps, every one valid (policies/README.md)
+    shipped = "policies/tokyo_privileged.pt"                # 77.5 s laps, every one valid (policies/README.md)
     kept = tmp_path / "policies"
     kept.mkdir()
     shutil.copyfile(shipped, kept / "step_1000.pt")

@@ -85,7 +85,7 @@ def test_select_rejects_bad_input(run_with_kept_policies, tmp_path, capsys):
 
 
 def test_select_chooses_a_policy_that_drives_every_lap_valid(tmp_path, capsys):
-    shipped = "policies/tokyo_privileged.pt"                # 81.0 s laps, every one valid (policies/README.md)
+    shipped = "policies/tokyo_privileged.pt"                # 77.5 s laps, every one valid (policies/README.md)
     exported = tmp_path / "chosen.pt"
     assert main(["select", "--checkpoint", shipped, "--laps", "1", "--cars", "1", "--export", str(exported),
                  "--json"]) == 0
