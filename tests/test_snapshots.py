@@ -66,3 +66,14 @@ def test_branching_needs_a_snapshot_and_a_new_folder(tmp_path):
         (tmp_path / "notsnap" / f).write_text("")
     with pytest.raises(FileExistsError, match="new --out for the branch"):
         train(TrainConfig(**TINY, epochs=1, branch_from=str(tmp_path / "notsnap"), out=str(tmp_path / "full")))
+
+
+def test_a_branch_resumes_from_its_own_checkpoint(tmp_path):
+    from pixelracer.cli import main
+    run, branch = str(tmp_path / "run"), str(tmp_path / "branch")
+    train(TrainConfig(**TINY, epochs=1, snapshot_steps="10", out=run))
+    train(TrainConfig(**TINY, epochs=2, branch_from=os.path.join(run, "snapshots", "step_10"), out=branch))
+    # the branch's saved config names the snapshot it started from; --resume continues the branch itself
+    assert main(["train", "--out", branch, "--resume", "--epochs", "3", "--no-progress"]) == 0
+    history = json.load(open(os.path.join(branch, "history.json")))["history"]
+    assert [e["grad_steps"] for e in history] == [10, 20, 30]

@@ -190,6 +190,18 @@ def test_learning_rate_schedule_in_gradient_steps():
             TrainConfig(**(base | bad))
 
 
+def test_learning_rate_decay_can_end_before_the_budget_and_hold():
+    c = TrainConfig(epochs=10, grad_steps_per_epoch=100, lr_final=0.2, lr_decay_start_step=400,
+                    lr_decay_end_step=600)
+    assert [c.lr_scale(0.0, g) for g in (400, 500, 600, 800, 1000)] == pytest.approx([1.0, 0.6, 0.2, 0.2, 0.2])
+    base = dict(epochs=10, grad_steps_per_epoch=100, lr_final=0.2, lr_decay_start_step=400)
+    for end in (400, 300, 1001):
+        with pytest.raises(ValueError, match=r"lr_decay_end_step must lie in \(lr_decay_start_step = 400, "):
+            TrainConfig(**base, lr_decay_end_step=end)
+    with pytest.raises(ValueError, match="give --lr-decay-start-step too"):
+        TrainConfig(epochs=10, lr_decay_end_step=600)
+
+
 def test_critic_hidden_option_reaches_the_agent():
     assert TrainConfig(critic_hidden="512,512,512").agent_config().critic_hidden == (512, 512, 512)
     assert TrainConfig().agent_config().critic_hidden is None                # the preset's

@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"--resume: no run in {out!r} (missing {saved})")
         with open(saved) as f:
             base = json.load(f)
-        # the saved run's settings, with the budget/evaluation options given now on top
+        # the saved run's settings, with the budget/evaluation options given now on top; a branch
+        # continues from its own last.pt, not from the snapshot it started from
+        base.pop("branch_from", None)
         base.update(given)
         cfg = TrainConfig.from_dict(base)
     else:

@@ -155,6 +155,9 @@ class TrainConfig:
     lr_decay_start_step: int | None = _f(None, "instead of --lr-decay-start: the gradient step at which the decay "
                                                "begins; it then reaches --lr-final at the end of --epochs (needs "
                                                "--epochs: a schedule in gradient steps, the same on every machine)")
+    lr_decay_end_step: int | None = _f(None, "with --lr-decay-start-step: the gradient step at which the decay reaches "
+                                             "--lr-final, held there for the rest of --epochs (default: the end of "
+                                             "--epochs)")
     # schedule
     hours: float = _f(0.0, "wall-clock budget in hours (0: none)")
     epochs: int = _f(0, "stop after this many epochs (0: none)")
@@ -319,6 +322,8 @@ class TrainConfig:
             raise ValueError(f"lr_final must lie in (0, 1], got {self.lr_final}")
         if self.lr_decay_start_step is not None:
             self._check_step_lr_schedule()
+        elif self.lr_decay_end_step is not None:
+            raise ValueError("--lr-decay-end-step ends a decay in gradient steps: give --lr-decay-start-step too")
         else:
             if self.lr_final < 1.0 and self.hours <= 0:
                 raise ValueError("--lr-final needs a wall-clock budget (--hours) to decay over, or --epochs "
@@ -348,15 +353,20 @@ class TrainConfig:
         if not 0 <= self.lr_decay_start_step < end:
             raise ValueError(f"lr_decay_start_step must lie in [0, epochs x grad steps per epoch = {end}), got "
                              f"{self.lr_decay_start_step}")
+        if self.lr_decay_end_step is not None and not self.lr_decay_start_step < self.lr_decay_end_step <= end:
+            raise ValueError(f"lr_decay_end_step must lie in (lr_decay_start_step = {self.lr_decay_start_step}, "
+                             f"epochs x grad steps per epoch = {end}], got {self.lr_decay_end_step}")
 
     def lr_scale(self, elapsed_h: float, grad_step: int = 0) -> float:
         """The learning-rate multiplier after `elapsed_h` hours and `grad_step` gradient steps of training:
         1 until the decay starts (--lr-decay-start hours, or --lr-decay-start-step), then linear down to
-        --lr-final at the end of the budget (--hours, or --epochs for a schedule in steps)."""
+        --lr-final at the end of the budget (--hours, or --epochs for a schedule in steps, or
+        --lr-decay-end-step), held there after it."""
         if self.lr_final >= 1.0:
             return 1.0
         if self.lr_decay_start_step is not None:
-            now, start, end = float(grad_step), float(self.lr_decay_start_step), float(self.epochs * self.epoch_steps)
+            end_step = self.lr_decay_end_step if self.lr_decay_end_step is not None else self.epochs * self.epoch_steps
+            now, start, end = float(grad_step), float(self.lr_decay_start_step), float(end_step)
         else:
             now, start, end = elapsed_h, self.lr_decay_start, self.hours
         if now <= start:

@@ -24,7 +24,7 @@ STUDENT_ONLY = ("teacher", "distil_weight", "distil_weight_final", "distil_annea
 V2_STUDENT_ONLY = STUDENT_ONLY + ("epochs", "keep_policies_every", "select_laps", "select_from_step")
 V2_TEACHER_ONLY = ("teacher_epochs", "line_start_share", "std_min", "pedal_noise", "pedal_noise_rho",
                    "pedal_noise_share", "pedal_noise_until_step", "pedal_noise_late_from_step",
-                   "pedal_noise_late_share", "lr_final", "lr_decay_start", "lr_decay_start_step")
+                   "pedal_noise_late_share", "lr_final", "lr_decay_start", "lr_decay_start_step", "lr_decay_end_step")
 
 
 def needs_teacher_stage(given: dict) -> bool:
@@ -56,7 +56,7 @@ def stage_configs(given: dict) -> tuple[TrainConfig, TrainConfig]:
     teacher_dir, student_dir = os.path.join(full.out, "teacher"), os.path.join(full.out, "student")
     teacher_given = {k: v for k, v in given.items() if k not in STUDENT_ONLY and k != "resume"}
     teacher_given.update(agent="privileged", out=teacher_dir, hours=teacher_h, lr_decay_start=0.0, lr_final=1.0,
-                         lr_decay_start_step=None)
+                         lr_decay_start_step=None, lr_decay_end_step=None)
     student_given = {k: v for k, v in given.items() if k != "resume"}
     student_given.update(out=student_dir, hours=full.hours - teacher_h, teacher=os.path.join(teacher_dir, "last.pt"))
     if "lr_decay_start" in given:
