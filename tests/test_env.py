@@ -7,6 +7,7 @@ import pytest
 from scipy import stats
 
 import pixelracer  # noqa: F401  (registers the ids)
+from pixelracer.sim.car import P_TF, P_TR
 from pixelracer.env import EnvConfig, RacingEnv, RacingVectorEnv
 from pixelracer.env.reward import (RewardConfig, steer_change_penalty, steer_history_penalty, total_reward,
                                    tyres_off_penalty)
@@ -192,6 +193,38 @@ def test_wall_margin_penalises_a_step_that_ends_near_the_wall(margin, penalised)
 def test_wall_margin_out_of_range_is_a_clear_error():
     with pytest.raises(ValueError, match=r"wall_margin_m must lie in \[0, 2\] m, got 3"):
         oval_env(image=False, reward=RewardConfig(wall_margin_m=3.0))
+
+
+def test_tyre_edge_clearance_measures_each_tyre_to_the_outer_edge_on_its_side():
+    env = oval_env(image=False)
+    left, _ = (float(x) for x in env.core.track.outer_limits(20.0))
+    env.reset(seed=0, options={"s": 20.0, "offset": 2.0, "speed": 15.0})
+    half_tf, half_tr = (0.5 * float(env.core.world.car.params[k]) for k in (P_TF, P_TR))
+    clearance = env.core.tyre_edge_clearance()[0]                    # placed along the centre line's heading
+    assert clearance == pytest.approx([left - 2.0 - half_tf, left - 2.0 + half_tf,
+                                       left - 2.0 - half_tr, left - 2.0 + half_tr], abs=1e-6)
+    env.reset(seed=0, options={"s": 20.0, "offset": left + 0.5, "speed": 15.0})   # the left tyres off
+    assert np.count_nonzero(env.core.tyre_edge_clearance()[0] < 0.0) == 2
+
+
+@pytest.mark.parametrize("margin, priced", [(0.0, 0), (0.3, 2)])
+def test_edge_margin_prices_the_tyres_near_the_track_limits(margin, priced):
+    env = oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_margin_m=margin))
+    left, _ = (float(x) for x in env.core.track.outer_limits(20.0))
+    half_tf = 0.5 * float(env.core.world.car.params[P_TF])
+    env.reset(seed=0, options={"s": 20.0, "offset": left - half_tf - 0.15, "speed": 15.0})
+    _, _, _, _, info = env.step(np.array([0.0, 0.0]))
+    assert info["tyres_off"] == 0                                     # every tyre on the track: the lap stays valid
+    assert np.count_nonzero(env.core.tyre_edge_clearance()[0] < 0.3) == 2
+    expected = -0.1 * info["speed"] * priced / 4.0
+    assert info["reward_components"]["tyres_off"] == pytest.approx(expected, rel=0.05, abs=1e-9)
+
+
+def test_edge_margin_errors_name_the_range_and_the_weight_it_needs():
+    with pytest.raises(ValueError, match=r"edge_margin_m must lie in \[0, 2\] m, got 2.5"):
+        oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_margin_m=2.5))
+    with pytest.raises(ValueError, match=r"w_tyres_off is 0: give w_tyres_off > 0"):
+        oval_env(image=False, reward=RewardConfig(edge_margin_m=0.3))
 
 
 # ---- resets and episodes ----

@@ -85,3 +85,12 @@ def test_tyres_off_weight_reaches_the_env_and_survives_the_late_switch():
     assert cfg.reward_at(1.0) == RewardConfig(w_off_course=25.0, w_tyres_off=1.5, wall_margin_m=0.1)
     with pytest.raises(ValueError, match="w_tyres_off must lie in"):
         TrainConfig(**OVAL, agent="privileged", w_tyres_off=-2.0).env_config()
+
+
+def test_edge_margin_reaches_the_env_and_survives_the_late_switch():
+    cfg = TrainConfig(**OVAL, agent="privileged", hours=2.0, w_tyres_off=1.0, edge_margin=0.5,
+                      w_off_course_late=25.0, w_off_course_late_from=1.0)
+    assert cfg.env_config().reward == RewardConfig(w_tyres_off=1.0, edge_margin_m=0.5)
+    assert cfg.reward_at(1.0) == RewardConfig(w_off_course=25.0, w_tyres_off=1.0, edge_margin_m=0.5)
+    with pytest.raises(ValueError, match="edge_margin_m prices tyres near the track limits"):
+        TrainConfig(**OVAL, agent="privileged", edge_margin=0.5).env_config()

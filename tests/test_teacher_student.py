@@ -297,6 +297,9 @@ def test_teacher_with_another_tyres_off_weight_is_refused(tmp_path):
     with pytest.raises(ValueError, match="--w-tyres-off 1.0, this run has 0.0.*pass --w-tyres-off 1.0"):
         train(TrainConfig(**common, agent="privileged", teacher=ck, out=str(tmp_path / "student")))
     train(TrainConfig(**common, agent="privileged", teacher=ck, w_tyres_off=1.0, out=str(tmp_path / "student2")))
+    with pytest.raises(ValueError, match="--edge-margin 0.0, this run has 0.3.*pass --edge-margin 0.0"):
+        train(TrainConfig(**common, agent="privileged", teacher=ck, w_tyres_off=1.0, edge_margin=0.3,
+                          out=str(tmp_path / "student3")))
 
 
 def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):

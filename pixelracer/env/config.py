@@ -99,6 +99,11 @@ class EnvConfig:
             raise ValueError(f"episode_seconds must be >= 0.1, got {self.episode_seconds}")
         if not 0.0 <= self.reward.wall_margin_m <= 2.0:
             raise ValueError(f"reward.wall_margin_m must lie in [0, 2] m, got {self.reward.wall_margin_m}")
+        if not 0.0 <= self.reward.edge_margin_m <= 2.0:
+            raise ValueError(f"reward.edge_margin_m must lie in [0, 2] m, got {self.reward.edge_margin_m}")
+        if self.reward.edge_margin_m > 0.0 and self.reward.w_tyres_off == 0.0:
+            raise ValueError("reward.edge_margin_m prices tyres near the track limits in the tyres-off term, whose "
+                             "weight reward.w_tyres_off is 0: give w_tyres_off > 0 (pixelracer train --w-tyres-off W)")
         if not 0.0 <= self.reward.w_tyres_off <= 100.0:
             raise ValueError(f"reward.w_tyres_off must lie in [0, 100], got {self.reward.w_tyres_off}")
         lo, hi = self.latency_frames

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..sim import World
 from ..sim import state as S
-from ..sim.car import P_LEN, P_WID
+from ..sim.car import P_A, P_B, P_LEN, P_TF, P_TR, P_WID
 from .config import EnvConfig
 from .observation import COURSE_POINTS, build_proprio, course_points
 from .reward import RewardConfig, reward_components, total_reward, wall_time_with_margin
@@ -248,9 +248,12 @@ class RaceCore:
         if self.cfg.reward.wall_margin_m > 0.0:
             wall_delta = wall_time_with_margin(wall_delta, self.wall_clearance() < self.cfg.reward.wall_margin_m,
                                                FRAMES / 60.0)
+        tyres_priced = st[:, S.ST_TYRES_OFF]
+        if self.cfg.reward.edge_margin_m > 0.0:
+            tyres_priced = np.maximum(tyres_priced, self.tyres_near_edge(self.cfg.reward.edge_margin_m))
         comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall_delta,
                                   speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
-                                  self.cfg.reward, tyres_off=st[:, S.ST_TYRES_OFF], step_s=FRAMES / 60.0)
+                                  self.cfg.reward, tyres_off=tyres_priced, step_s=FRAMES / 60.0)
         self.vz = (st[:, S.ST_Z] - self.prev["z"]) / (FRAMES / 60.0)
         self.prev["progress"], self.prev["off"], self.prev["wall"] = progress, off, wall
         self.prev["z"] = st[:, S.ST_Z].copy()
@@ -268,6 +271,20 @@ class RaceCore:
         dpsi = st[:, S.ST_YAW] - self.track.heading(s)
         p = self.world.car.params
         return self.track.body_wall_clearance(s, st[:, S.ST_N], dpsi, float(p[P_LEN]), float(p[P_WID]))
+
+    def tyre_edge_clearance(self) -> np.ndarray:
+        """Per car and tyre (cars, 4: front left, front right, rear left, rear right), the distance (m)
+        from the tyre to the outer edge of the curb on its side (negative: off the track)."""
+        st = self.world.state
+        s = st[:, S.ST_S]
+        p = self.world.car.params
+        a, b, tf, tr = (float(p[k]) for k in (P_A, P_B, P_TF, P_TR))
+        return self.track.tyre_edge_clearance(s, st[:, S.ST_N], st[:, S.ST_YAW] - self.track.heading(s),
+                                              (a, a, -b, -b), (0.5 * tf, -0.5 * tf, 0.5 * tr, -0.5 * tr))
+
+    def tyres_near_edge(self, margin_m: float) -> np.ndarray:
+        """Per car, the tyres (0-4) closer than `margin_m` to the outer edge of the curbs or beyond it."""
+        return np.count_nonzero(self.tyre_edge_clearance() < margin_m, axis=1).astype(np.float64)
 
     def _step_with_latency(self, a: np.ndarray, steer_now: np.ndarray) -> None:
         """Realtime mode: the previous action keeps acting for a sampled delay, then the new one.

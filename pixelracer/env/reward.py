@@ -28,6 +28,9 @@ class RewardConfig:
     wall (a safety band; not in the paper, which penalises contact only: 0)"""
     w_tyres_off: float = 0.0
     """weight of r_t, the price of tyres beyond the curbs at a step's end (not in the paper: 0)"""
+    edge_margin_m: float = 0.0
+    """> 0: r_t also counts the tyres closer than this to the outer edge of the curbs (a safety band at
+    the track limits, as wall_margin_m is at the walls; 0: the tyres beyond them only)"""
 
 
 def progress_reward(progress_delta: np.ndarray) -> np.ndarray:

@@ -129,6 +129,26 @@ class Track:
         """Distances (m) from the centre line to the left and right track limits."""
         return self._col(s, tk.WIDTH_L), self._col(s, tk.WIDTH_R)
 
+    def outer_limits(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (m) from the centre line to the outer edges of the left and right curbs: a tyre
+        beyond them is off the track (with no curb, the track limits)."""
+        return (self._col(s, tk.WIDTH_L) + self._col(s, tk.CURB_L),
+                self._col(s, tk.WIDTH_R) + self._col(s, tk.CURB_R))
+
+    def tyre_edge_clearance(self, s, n, dpsi, xw, yw) -> np.ndarray:
+        """Per car and tyre (shape (cars, tyres)), the distance (m) from each tyre's contact point to
+        the outer edge of the curb on its side (negative: the tyre is off the track), as the
+        simulator's tyre count places the tyres.
+
+        s, n, dpsi: the car's track position and yaw against the centre line's heading (per car);
+        xw, yw: the tyres' positions in the body frame (m, forward and left of the centre of mass)."""
+        s, n, dpsi = (np.asarray(x, dtype=np.float64)[..., None] for x in (s, n, dpsi))
+        xw, yw = np.asarray(xw, dtype=np.float64), np.asarray(yw, dtype=np.float64)
+        sd, cd = np.sin(dpsi), np.cos(dpsi)
+        n_w = n + xw * sd + yw * cd
+        left, right = self.outer_limits(s + xw * cd - yw * sd)
+        return np.where(n_w >= 0.0, left - n_w, right + n_w)
+
     def walls(self, s) -> tuple[np.ndarray, np.ndarray]:
         """Lateral offsets (m) of the left and right walls (tk.NO_WALL where there is none)."""
         return self._col(s, tk.WALL_L), self._col(s, tk.WALL_R)

@@ -77,6 +77,9 @@ class TrainConfig:
     w_tyres_off: float = _f(0.0, "reward weight of the tyres-off price (ours, not the paper's): per second x speed x "
                                  "the share of the four tyres beyond the curbs at a step's end; the off-course "
                                  "penalty counts three tyres or more only (default 0; docs/env.md, 'Tyres off')")
+    edge_margin: float = _f(0.0, "metres: the tyres-off price also counts tyres closer than this to the outer edge "
+                                 "of the curbs (a safety band at the track limits; needs --w-tyres-off > 0; "
+                                 "default 0: tyres beyond the curbs only; docs/env.md, 'Tyres off')")
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed (the 85 is --env-options "
                                               "'{\"line_start_speed_min\": F}'), for a 20 s episode (default 0: "
@@ -386,7 +389,7 @@ class TrainConfig:
             return None
         from ..env.reward import RewardConfig
         return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
-                            w_tyres_off=self.w_tyres_off)
+                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin)
 
     def snapshot_step_list(self) -> list[int]:
         """--snapshot-steps as sorted gradient steps (empty: none)."""
@@ -471,7 +474,7 @@ class TrainConfig:
         from ..env import EnvConfig
         from ..env.reward import RewardConfig
         reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
-                            w_tyres_off=self.w_tyres_off)
+                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin)
         extra = {} if self.line_start_share is None else {"line_start_share": self.line_start_share}
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
                          condition=self.condition, image=self.uses_image, reward=reward, **extra,

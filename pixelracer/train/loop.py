@@ -456,11 +456,12 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
                          f"({', '.join(f'{k} {getattr(theirs_env, k)}' for k in view)}; this run: "
                          f"{', '.join(f'{k} {getattr(env_cfg, k)}' for k in view)}): its critics would read these "
                          f"course points wrongly; pass the teacher's values: --env-options '{hint}'")
-    mine_w, theirs_w = float(env_cfg.reward.w_tyres_off), float(theirs_env.reward.w_tyres_off)
-    if mine_w != theirs_w:
-        raise ValueError(f"--teacher {path!r} was trained with --w-tyres-off {theirs_w}, this run has {mine_w}: the "
-                         f"student's critics start from the teacher's, which value that reward; pass "
-                         f"--w-tyres-off {theirs_w}")
+    for field, option in (("w_tyres_off", "--w-tyres-off"), ("edge_margin_m", "--edge-margin")):
+        mine_w, theirs_w = float(getattr(env_cfg.reward, field)), float(getattr(theirs_env.reward, field))
+        if mine_w != theirs_w:
+            raise ValueError(f"--teacher {path!r} was trained with {option} {theirs_w}, this run has {mine_w}: the "
+                             f"student's critics start from the teacher's, which value that reward; pass "
+                             f"{option} {theirs_w}")
     reads_image = "image" in ACTOR_KEYS[tcfg.variant]
     if reads_image and "image" not in obs_shapes:
         raise ValueError(f"--teacher {path!r} is a vision agent: it labels the replay's camera images, and this run "
