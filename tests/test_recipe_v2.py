@@ -23,22 +23,35 @@ RUN_ONLY = {"out", "seed", "threads", "branch_from", "branched_from", "parameter
             "pedal_noise_late_share", "epochs", "lr_decay_start_step"}
 
 
-# options added to the env after the shipped runs, with the defaults that keep the old behaviour
-_ADDED_SINCE = {"env_config": {"line_start_braking_share": 0.0}}
+# options added after the shipped runs, with the defaults that keep the old behaviour (None: the top level)
+_ADDED_SINCE = {None: {"edge_margin": 0.0}, "env_config": {"line_start_braking_share": 0.0},
+                "env_config.reward": {"edge_margin_m": 0.0}}
+
+
+def _with_added_defaults(shipped: dict) -> dict:
+    """The shipped run's config with the options added since at their old-behaviour defaults."""
+    out = json.loads(json.dumps(shipped))
+    for path, added in _ADDED_SINCE.items():
+        node = out
+        for key in (path.split(".") if path else []):
+            node = node.get(key) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            for k, v in added.items():
+                node.setdefault(k, v)
+    return out
 
 
 def _differences(resolved: dict, shipped: dict) -> dict:
     """{key: (recipe's, shipped run's)} over the config keys, nested dicts key by key, JSON strings parsed."""
+    shipped = _with_added_defaults(shipped)
     out = {}
     for k in set(resolved) | set(shipped):
         a, b = resolved.get(k), shipped.get(k)
         if k == "env_options":
             a, b = (json.loads(v) if v else None for v in (a, b))
         if isinstance(a, dict) and isinstance(b, dict):
-            added = _ADDED_SINCE.get(k, {})             # options added after the run, at their defaults
             out.update({f"{k}.{kk}": (a.get(kk), b.get(kk)) for kk in set(a) | set(b)
-                        if json.dumps(a.get(kk)) != json.dumps(b.get(kk))
-                        and not (kk not in b and kk in added and json.dumps(a.get(kk)) == json.dumps(added[kk]))})
+                        if json.dumps(a.get(kk), sort_keys=True) != json.dumps(b.get(kk), sort_keys=True)})
         elif a != b:
             out[k] = (a, b)
     return out
