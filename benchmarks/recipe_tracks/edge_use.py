@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 
 import numpy as np
 
 from pixelracer.env import RacingEnv
 from pixelracer.env.flying_lap import FlyingLapProtocol
 from pixelracer.sim import state as S
-from pixelracer.train.checkpoint import env_config_from_checkpoint, policy_from_checkpoint
+from pixelracer.train.checkpoint import atomic_json, env_config_from_checkpoint, policy_from_checkpoint
 
 
 def drive_lap_clearances(checkpoint: str) -> dict:
@@ -77,13 +76,9 @@ def main(argv: list[str] | None = None) -> dict:
                         "share_within_0.5_m": round(float((c < 0.5).mean()), 3),
                         "steps_three_tyres_off": int((lap["tyres_off"] >= 3).sum()),
                         "zones": [zone_report(lap, lo, hi) for lo, hi in zones]}
-    text = json.dumps(report, indent=1)
-    print(text)
+    print(json.dumps(report, indent=1))
     if args.out:
-        tmp = args.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text + "\n")
-        os.replace(tmp, args.out)
+        atomic_json(report, args.out)
     return report
 
 
