@@ -220,6 +220,28 @@ def test_edge_margin_prices_the_tyres_near_the_track_limits(margin, priced):
     assert info["reward_components"]["tyres_off"] == pytest.approx(expected, rel=0.05, abs=1e-9)
 
 
+@pytest.mark.parametrize("price, offset_beyond_tyre, tyres_off, priced", [
+    ("flat", -0.15, 0, 2), ("rising", -0.15, 0, 2),      # the left tyres in the band: one unit each either way
+    ("flat", 0.5, 2, 2), ("rising", 0.5, 2, 4)])         # the left tyres off: flat one unit each, rising two
+def test_edge_price_rising_charges_a_tyre_off_more_than_a_tyre_in_the_band(price, offset_beyond_tyre, tyres_off,
+                                                                         priced):
+    env = oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_margin_m=0.3, edge_price=price))
+    left, _ = (float(x) for x in env.core.track.outer_limits(20.0))
+    half_tf = 0.5 * float(env.core.world.car.params[P_TF])
+    env.reset(seed=0, options={"s": 20.0, "offset": left - half_tf + offset_beyond_tyre, "speed": 15.0})
+    _, _, _, _, info = env.step(np.array([0.0, 0.0]))
+    assert info["tyres_off"] == tyres_off
+    expected = -0.1 * info["speed"] * priced / 4.0
+    assert info["reward_components"]["tyres_off"] == pytest.approx(expected, rel=0.05, abs=1e-9)
+
+
+def test_edge_price_errors_name_the_choices_and_the_margin_it_needs():
+    with pytest.raises(ValueError, match=r"edge_price must be one of flat, rising, got 'steep'"):
+        oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_margin_m=0.3, edge_price="steep"))
+    with pytest.raises(ValueError, match=r"edge_margin_m, which is 0: give edge_margin_m > 0"):
+        oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_price="rising"))
+
+
 def test_edge_margin_errors_name_the_range_and_the_weight_it_needs():
     with pytest.raises(ValueError, match=r"edge_margin_m must lie in \[0, 2\] m, got 2.5"):
         oval_env(image=False, reward=RewardConfig(w_tyres_off=1.0, edge_margin_m=2.5))

@@ -94,3 +94,6 @@ def test_edge_margin_reaches_the_env_and_survives_the_late_switch():
     assert cfg.reward_at(1.0) == RewardConfig(w_off_course=25.0, w_tyres_off=1.0, edge_margin_m=0.5)
     with pytest.raises(ValueError, match="edge_margin_m prices tyres near the track limits"):
         TrainConfig(**OVAL, agent="privileged", edge_margin=0.5).env_config()
+    rising = TrainConfig(**OVAL, agent="privileged", hours=2.0, w_tyres_off=1.0, edge_margin=0.5, edge_price="rising",
+                         w_off_course_late=25.0, w_off_course_late_from=1.0)
+    assert rising.env_config().reward.edge_price == rising.reward_at(1.0).edge_price == "rising"

@@ -300,6 +300,11 @@ def test_teacher_with_another_tyres_off_weight_is_refused(tmp_path):
     with pytest.raises(ValueError, match="--edge-margin 0.0, this run has 0.3.*pass --edge-margin 0.0"):
         train(TrainConfig(**common, agent="privileged", teacher=ck, w_tyres_off=1.0, edge_margin=0.3,
                           out=str(tmp_path / "student3")))
+    banded = train(TrainConfig(**common, agent="privileged", w_tyres_off=1.0, edge_margin=0.3,
+                               out=str(tmp_path / "teacher_band")))["checkpoint"]
+    with pytest.raises(ValueError, match="--edge-price flat, this run has rising.*pass --edge-price flat"):
+        train(TrainConfig(**common, agent="privileged", teacher=banded, w_tyres_off=1.0, edge_margin=0.3,
+                          edge_price="rising", out=str(tmp_path / "student4")))
 
 
 def test_privileged_student_of_a_privileged_teacher_trains(tmp_path):

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from ..scenarios import SCENARIOS, get_scenario
 from ..sim.track import Track, track_argument
-from .reward import RewardConfig
+from .reward import EDGE_PRICES, RewardConfig
 
 TIMING_MODES = ("sync", "realtime")
 MIRROR_MODES = ("on", "masked", "off")
@@ -104,6 +104,11 @@ class EnvConfig:
         if self.reward.edge_margin_m > 0.0 and self.reward.w_tyres_off == 0.0:
             raise ValueError("reward.edge_margin_m prices tyres near the track limits in the tyres-off term, whose "
                              "weight reward.w_tyres_off is 0: give w_tyres_off > 0 (pixelracer train --w-tyres-off W)")
+        if self.reward.edge_price not in EDGE_PRICES:
+            raise ValueError(f"reward.edge_price must be one of {', '.join(EDGE_PRICES)}, got {self.reward.edge_price!r}")
+        if self.reward.edge_price != "flat" and self.reward.edge_margin_m == 0.0:
+            raise ValueError(f"reward.edge_price {self.reward.edge_price!r} prices the band of reward.edge_margin_m, "
+                             "which is 0: give edge_margin_m > 0 (pixelracer train --edge-margin M)")
         if not 0.0 <= self.reward.w_tyres_off <= 100.0:
             raise ValueError(f"reward.w_tyres_off must lie in [0, 100], got {self.reward.w_tyres_off}")
         lo, hi = self.latency_frames

@@ -17,7 +17,7 @@ from ..sim import state as S
 from ..sim.car import P_A, P_B, P_LEN, P_TF, P_TR, P_WID
 from .config import EnvConfig
 from .observation import COURSE_POINTS, build_proprio, course_points
-from .reward import RewardConfig, reward_components, total_reward, wall_time_with_margin
+from .reward import RewardConfig, priced_tyre_count, reward_components, total_reward, wall_time_with_margin
 
 STEER_STEP_RAD = math.radians(3.0)  # a[0] = +-1 changes the steering angle by +-3 degrees a step
 FRAMES = 6
@@ -250,7 +250,8 @@ class RaceCore:
                                                FRAMES / 60.0)
         tyres_priced = st[:, S.ST_TYRES_OFF]
         if self.cfg.reward.edge_margin_m > 0.0:
-            tyres_priced = np.maximum(tyres_priced, self.tyres_near_edge(self.cfg.reward.edge_margin_m))
+            tyres_priced = priced_tyre_count(tyres_priced, self.tyres_near_edge(self.cfg.reward.edge_margin_m),
+                                        self.cfg.reward.edge_price)
         comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall_delta,
                                   speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
                                   self.cfg.reward, tyres_off=tyres_priced, step_s=FRAMES / 60.0)

@@ -31,6 +31,10 @@ class RewardConfig:
     edge_margin_m: float = 0.0
     """> 0: r_t also counts the tyres closer than this to the outer edge of the curbs (a safety band at
     the track limits, as wall_margin_m is at the walls; 0: the tyres beyond them only)"""
+    edge_price: str = "flat"
+    """how r_t prices the band of edge_margin_m: 'flat', a tyre in the band costs what a tyre off costs
+    (k = max(tyres off, tyres in the band or off)); 'rising', a tyre in the band costs one unit and a tyre
+    off two (k = tyres off + tyres in the band or off), so the price still rises from the band to the limit"""
 
 
 def progress_reward(progress_delta: np.ndarray) -> np.ndarray:
@@ -50,6 +54,20 @@ def tyres_off_penalty(tyres_off: np.ndarray, speed: np.ndarray, step_s: float) -
     grass for free in the reward (the lap stays valid) while the grass's drag costs it speed; this
     term prices every tyre off at once, where the drag's cost only shows in later progress."""
     return -float(step_s) * np.abs(np.asarray(speed, dtype=np.float64)) * np.asarray(tyres_off, dtype=np.float64) / 4.0
+
+
+EDGE_PRICES = ("flat", "rising")
+
+
+def priced_tyre_count(tyres_off: np.ndarray, tyres_near_edge: np.ndarray, edge_price: str) -> np.ndarray:
+    """k of r_t under an edge margin: `tyres_near_edge` counts the tyres within the band or beyond the
+    limit, `tyres_off` those beyond it (see RewardConfig.edge_price)."""
+    off, near = np.asarray(tyres_off, dtype=np.float64), np.asarray(tyres_near_edge, dtype=np.float64)
+    if edge_price == "flat":
+        return np.maximum(off, near)
+    if edge_price == "rising":
+        return off + near
+    raise ValueError(f"edge_price must be one of {EDGE_PRICES}, got {edge_price!r}")
 
 
 def wall_time_with_margin(contact_time_delta: np.ndarray, near_wall: np.ndarray, step_s: float) -> np.ndarray:

@@ -80,6 +80,9 @@ class TrainConfig:
     edge_margin: float = _f(0.0, "metres: the tyres-off price also counts tyres closer than this to the outer edge "
                                  "of the curbs (a safety band at the track limits; needs --w-tyres-off > 0; "
                                  "default 0: tyres beyond the curbs only; docs/env.md, 'Tyres off')")
+    edge_price: str = _f("flat", "how the tyres-off price counts --edge-margin's band: flat (a tyre in the band "
+                                 "costs what a tyre off costs) or rising (a tyre in the band one unit, a tyre off "
+                                 "two; docs/env.md, 'Edge margin')", choices=("flat", "rising"))
     line_start_share: float | None = _f(None, "share of the random resets that start on the reference lap at 85-100 %% "
                                               "of its speed (the 85 is --env-options "
                                               "'{\"line_start_speed_min\": F}'), for a 20 s episode (default 0: "
@@ -389,7 +392,8 @@ class TrainConfig:
             return None
         from ..env.reward import RewardConfig
         return RewardConfig(w_off_course=self.w_off_course_late, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
-                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin)
+                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin,
+                            edge_price=self.edge_price)
 
     def snapshot_step_list(self) -> list[int]:
         """--snapshot-steps as sorted gradient steps (empty: none)."""
@@ -474,7 +478,8 @@ class TrainConfig:
         from ..env import EnvConfig
         from ..env.reward import RewardConfig
         reward = RewardConfig(w_off_course=self.w_off_course, w_wall=self.w_wall, wall_margin_m=self.wall_margin,
-                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin)
+                            w_tyres_off=self.w_tyres_off, edge_margin_m=self.edge_margin,
+                            edge_price=self.edge_price)
         extra = {} if self.line_start_share is None else {"line_start_share": self.line_start_share}
         return EnvConfig(scenario=self.scenario, track=self.track, car=self.car, tyre=self.tyre,
                          condition=self.condition, image=self.uses_image, reward=reward, **extra,

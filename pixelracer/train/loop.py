@@ -456,8 +456,9 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
                          f"({', '.join(f'{k} {getattr(theirs_env, k)}' for k in view)}; this run: "
                          f"{', '.join(f'{k} {getattr(env_cfg, k)}' for k in view)}): its critics would read these "
                          f"course points wrongly; pass the teacher's values: --env-options '{hint}'")
-    for field, option in (("w_tyres_off", "--w-tyres-off"), ("edge_margin_m", "--edge-margin")):
-        mine_w, theirs_w = float(getattr(env_cfg.reward, field)), float(getattr(theirs_env.reward, field))
+    for field, option in (("w_tyres_off", "--w-tyres-off"), ("edge_margin_m", "--edge-margin"),
+                          ("edge_price", "--edge-price")):
+        mine_w, theirs_w = getattr(env_cfg.reward, field), getattr(theirs_env.reward, field)
         if mine_w != theirs_w:
             raise ValueError(f"--teacher {path!r} was trained with {option} {theirs_w}, this run has {mine_w}: the "
                              f"student's critics start from the teacher's, which value that reward; pass "
