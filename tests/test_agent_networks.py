@@ -207,3 +207,58 @@ def test_critic_hidden_widths_override_the_presets():
     for bad in ((), (512, 0)):
         with pytest.raises(ValueError, match="critic_hidden must be"):
             AgentConfig.from_preset("compact", "privileged", critic_hidden=bad)
+
+
+def _batch(b=8, seed=0):
+    rng = np.random.default_rng(seed)
+    obs = {k: v.numpy() for k, v in _obs(b).items()}
+    return {"obs": obs, "next_obs": obs, "action": rng.uniform(-1, 1, (b, 2)).astype(np.float32),
+            "returns": np.ones(b, np.float32), "discount": np.full(b, 0.9, np.float32)}
+
+
+def test_course_head_loss_is_the_mean_squared_error_in_the_critics_scaled_units():
+    from pixelracer.agent.networks import CourseHead
+    from pixelracer.agent.normalization import course_scale
+    head = CourseHead(81, 531)
+    course = torch.randn(2, 531) * 20
+    features = torch.randn(2, 81)
+    with torch.no_grad():
+        expected = ((head.net(features) - course / torch.as_tensor(course_scale(531))) ** 2).mean().item()
+        assert head.loss(features, course).item() == pytest.approx(expected)
+    last = head.net[-1]
+    with torch.no_grad():                        # a head that outputs the scaled course of the first sample
+        last.weight.zero_()
+        last.bias.copy_(course[0] / torch.as_tensor(course_scale(531)))
+        assert head.loss(features[:1], course[:1]).item() == pytest.approx(0.0, abs=1e-10)
+
+
+def test_aux_course_head_trains_the_encoder_and_stays_out_of_the_policy():
+    batch = _batch()
+    plain = QRSAC(AgentConfig.from_preset("compact", "vision", batch_size=8), SHAPES, seed=0)
+    aux = QRSAC(AgentConfig.from_preset("compact", "vision", batch_size=8, aux_course_weight=1.0), SHAPES, seed=0)
+    assert plain.course_head is None and aux.course_head is not None
+    m_plain, m_aux = plain.update(batch), aux.update(batch)
+    assert "aux_course_mse" not in m_plain and np.isfinite(m_aux["aux_course_mse"])
+    assert m_plain["critic_loss"] == pytest.approx(m_aux["critic_loss"])      # the critics' step is untouched
+    enc_plain, enc_aux = (list(l.actor.inputs.encoder.parameters()) for l in (plain, aux))
+    assert any(not torch.allclose(a, b) for a, b in zip(enc_plain, enc_aux))   # the head's loss reached the CNN
+    first = m_aux["aux_course_mse"]
+    for _ in range(30):
+        last = aux.update(batch)["aux_course_mse"]
+    assert last < 0.5 * first                                                  # it learns the course points
+    assert set(aux.policy_weights()) == set(plain.policy_weights())           # the policy is the actor alone
+    state = aux.state_dict()
+    again = QRSAC(AgentConfig.from_preset("compact", "vision", batch_size=8, aux_course_weight=1.0), SHAPES, seed=1)
+    again.load_state_dict(state)
+    for a, b in zip(again.course_head.parameters(), aux.course_head.parameters()):
+        assert torch.equal(a, b)
+    again.set_lr_scale(0.5)
+    assert again.course_head_opt.param_groups[0]["lr"] == pytest.approx(0.5 * again.cfg.actor_lr)
+
+
+@pytest.mark.parametrize("variant", ["privileged", "symmetric"])
+def test_aux_course_head_needs_an_image_actor_and_the_course_in_the_replay(variant):
+    with pytest.raises(ValueError, match="aux_course_weight 1.0 trains the actor's image encoder"):
+        QRSAC(AgentConfig.from_preset("compact", variant, batch_size=8, aux_course_weight=1.0), SHAPES, seed=0)
+    with pytest.raises(ValueError, match="aux_course_weight must be a finite weight >= 0"):
+        AgentConfig.from_preset("compact", "vision", aux_course_weight=-1.0)

@@ -367,3 +367,22 @@ def test_exported_teacher_file_starts_a_student_and_a_policy_only_file_is_refuse
         train(TrainConfig(**dict(common, agent="vision"), teacher=str(policy_file), out=str(tmp_path / "refused")))
     assert main(["export", "--checkpoint", str(policy_file), "--out", str(tmp_path / "again.pt"), "--with-critics"]) == 2
     assert "holds no critics" in capsys.readouterr().err
+
+
+def test_aux_course_head_trains_in_the_loop_and_resumes(tmp_path):
+    """--aux-course-weight: the head's weights go into the run's checkpoint (not into the policy), and a
+    resumed run continues them (its loss is TensorBoard's learner/aux_course_mse)."""
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  agent="vision", grad_steps_per_epoch=5, warmup_steps=100, num_envs=2, batch_size=16,
+                  eval_laps=0, threads=1, replay_capacity=5000, progress=False, out=str(tmp_path / "run"),
+                  aux_course_weight=1.0)
+    summary = train(TrainConfig(**common, epochs=1))
+    ck = torch.load(summary["checkpoint"], map_location="cpu", weights_only=False)
+    assert "course_head" in ck["learner"] and ck["agent_config"]["aux_course_weight"] == 1.0
+    pol, _ = policy_from_checkpoint(summary["checkpoint"])
+    assert not any("course_head" in k for k in pol.actor.state_dict())
+    resumed = train(TrainConfig(**common, epochs=2, resume=True))
+    ck2 = torch.load(resumed["checkpoint"], map_location="cpu", weights_only=False)
+    assert ck2["learner"]["grad_steps"] == 10
+    assert any(not torch.equal(a, b) for a, b in zip(ck["learner"]["course_head"].values(),
+                                                     ck2["learner"]["course_head"].values()))

@@ -97,6 +97,10 @@ class AgentConfig:
     ai_label_steps: int = 0            # ours: gradient steps of that fall (0: w stays at ai_label_weight)
     ai_label_action: str = "both"      # ours: which of the action's parts the AI labels pull: both | steer (the
                                        # AI's line, the pedal left to QR-SAC) | pedal
+    aux_course_weight: float = 0.0     # ours (issue 14): an auxiliary head on the image actor's input features
+                                       # predicts the course points (CourseHead), actor loss + w * mean|Q| * its
+                                       # mean squared error, so the encoder learns the road ahead from the critic's
+                                       # privileged view (needs an image actor and course points in the replay; 0: none)
     critic_hidden: tuple[int, ...] | None = None  # ours (issue 14): the critics' hidden layer widths instead of
                                        # the preset's (compact: (256, 256)); None: the preset's
     actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
@@ -148,7 +152,7 @@ class AgentConfig:
         if not 0.0 <= self.actor_avg_tau <= 1.0:
             raise ValueError(f"actor_avg_tau must lie in [0, 1], got {self.actor_avg_tau}")
         for name in ("distil_weight", "distil_weight_final", "demo_bc_weight", "ai_label_weight",
-                     "ai_label_weight_final"):
+                     "ai_label_weight_final", "aux_course_weight"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite weight >= 0, got {v}")

@@ -157,6 +157,22 @@ def needed_keys(variant: str) -> tuple[str, ...]:
     return tuple(k for k in ("image", "proprio", "course") if k in keys)
 
 
+class CourseHead(nn.Module):
+    """An auxiliary head on an image actor's input features (image feature + scaled on-board values) that
+    predicts the course points as the critic reads them (scaled per axis): its loss trains the image
+    encoder to see the road ahead (`AgentConfig.aux_course_weight`). Not part of the policy."""
+
+    def __init__(self, in_width: int, course_size: int, hidden: int = 256):
+        super().__init__()
+        self.net = mlp([in_width, hidden], course_size)
+        self.register_buffer("course_scale", torch.as_tensor(course_scale(course_size)))
+
+    def loss(self, features: torch.Tensor, course: torch.Tensor) -> torch.Tensor:
+        """Mean squared error over the batch and the course vector's entries, in the scaled units."""
+        d = self.net(features) - course / self.course_scale
+        return (d * d).mean()
+
+
 class Actor(nn.Module):
     """obs -> distribution over actions in [-1, 1]^2 (4 tanh-bounded outputs: location and scale)."""
 
@@ -170,6 +186,11 @@ class Actor(nn.Module):
 
     def raw(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.head(self.inputs(obs))
+
+    def raw_and_features(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(the head's raw outputs, the input features they were computed from), one encoder pass."""
+        x = self.inputs(obs)
+        return self.head(x), x
 
     def forward(self, obs: dict[str, torch.Tensor]):
         return head_to_distribution(self.raw(obs), self.distribution, self.std_min, self.std_max)

@@ -30,7 +30,7 @@ from torch import nn
 from . import losses as L
 from .config import AI_LABEL_ACTIONS, AgentConfig
 from .distributions import head_to_distribution, sample_with_log_prob
-from .networks import Actor, QuantileCritic, count_parameters, needed_keys
+from .networks import Actor, CourseHead, QuantileCritic, count_parameters, needed_keys
 from .replay import AI_ACTION_KEY
 
 
@@ -134,11 +134,24 @@ class QRSAC:
                 p.requires_grad_(False)
         self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
         self.critic_opt = _adam(self.critics.parameters(), cfg.critic_lr)
+        self.course_head, self.course_head_opt = self._build_course_head()
         self.taus = L.midpoint_taus(cfg.n_quantiles, device=self.device)
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(0 if seed is None else seed)
         self.grad_steps = 0
         self.teacher: Actor | None = None
+
+    def _build_course_head(self) -> tuple[CourseHead | None, torch.optim.Adam | None]:
+        """The auxiliary course head and its optimiser when `aux_course_weight` > 0 (else None, None)."""
+        if self.cfg.aux_course_weight <= 0:
+            return None, None
+        if self.actor.inputs.encoder is None or "course" not in self.keys:
+            raise ValueError(f"aux_course_weight {self.cfg.aux_course_weight} trains the actor's image encoder to "
+                             f"predict the course points: it needs an image actor (agent vision or symmetric, this "
+                             f"is {self.cfg.variant!r}) and course points in the replay (agent vision, whose critic reads them; it stores "
+                             f"{list(self.keys)})")
+        head = CourseHead(self.actor.inputs.width, self.obs_shapes["course"][0]).to(self.device)
+        return head, _adam(head.parameters(), self.cfg.actor_lr)
 
     # ---- teacher-student ----
     def set_teacher(self, teacher_actor: Actor) -> None:
@@ -190,7 +203,10 @@ class QRSAC:
 
     def set_lr_scale(self, scale: float) -> None:
         """Set both learning rates to `scale` times the configured ones (a schedule's current value)."""
-        for opt, base in ((self.actor_opt, self.cfg.actor_lr), (self.critic_opt, self.cfg.critic_lr)):
+        opts = [(self.actor_opt, self.cfg.actor_lr), (self.critic_opt, self.cfg.critic_lr)]
+        if self.course_head_opt is not None:
+            opts.append((self.course_head_opt, self.cfg.actor_lr))
+        for opt, base in opts:
             for group in opt.param_groups:
                 group["lr"] = base * scale
 
@@ -224,7 +240,7 @@ class QRSAC:
         # 3. actor (critic parameters frozen for this pass)
         for p in self.critics.parameters():
             p.requires_grad_(False)
-        raw = self.actor.raw(obs)
+        raw, features = self.actor.raw_and_features(obs)
         dist = head_to_distribution(raw, self.actor.distribution, self.actor.std_min, self.actor.std_max)
         new_a, logp = sample_with_log_prob(dist, self.generator)
         q = L.combine_critic_means(*(c(obs, new_a).mean(dim=1) for c in self.critics), how=cfg.actor_q)
@@ -251,6 +267,11 @@ class QRSAC:
             cols = list(AI_LABEL_ACTIONS[cfg.ai_label_action])
             ai_mse = L.distillation_loss(dist.mode[:, cols], obs[AI_ACTION_KEY][:, cols])
             loss = loss + ai_w * q.detach().abs().mean() * ai_mse
+        aux = None
+        if self.course_head is not None:
+            aux = self.course_head.loss(features, obs["course"])
+            loss = loss + cfg.aux_course_weight * q.detach().abs().mean() * aux
+            self.course_head_opt.zero_grad(set_to_none=True)
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.actor_grad_clip > 0:
@@ -258,6 +279,8 @@ class QRSAC:
         else:
             actor_gn = nn.utils.get_total_norm([p.grad for p in self.actor.parameters() if p.grad is not None])
         self.actor_opt.step()
+        if self.course_head_opt is not None:
+            self.course_head_opt.step()
         for p in self.critics.parameters():
             p.requires_grad_(True)
         # 4. targets (and 5. the averaged actor)
@@ -277,6 +300,7 @@ class QRSAC:
                 **({"distil_mse": float(distil), "distil_weight": distil_w} if distil is not None else {}),
                 **({"demo_bc_mse": float(bc), "demo_bc_weight": bc_w} if bc is not None else {}),
                 **({"ai_label_mse": float(ai_mse), "ai_label_weight": ai_w} if ai_mse is not None else {}),
+                **({"aux_course_mse": float(aux)} if aux is not None else {}),
             }
 
     # ---- checkpoints ----
@@ -285,7 +309,9 @@ class QRSAC:
                 "target_critics": self.target_critics.state_dict(), "actor_opt": self.actor_opt.state_dict(),
                 "critic_opt": self.critic_opt.state_dict(), "grad_steps": self.grad_steps,
                 "generator": self.generator.get_state(),
-                **({"avg_actor": self.avg_actor.state_dict()} if self.avg_actor is not None else {})}
+                **({"avg_actor": self.avg_actor.state_dict()} if self.avg_actor is not None else {}),
+                **({"course_head": self.course_head.state_dict(), "course_head_opt": self.course_head_opt.state_dict()}
+                   if self.course_head is not None else {})}
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
@@ -296,6 +322,9 @@ class QRSAC:
         self.grad_steps = int(state["grad_steps"])
         if self.avg_actor is not None:   # a checkpoint from before the average existed starts it at the actor
             self.avg_actor.load_state_dict(state.get("avg_actor", state["actor"]))
+        if self.course_head is not None and "course_head" in state:   # else a fresh head (a run that adds it)
+            self.course_head.load_state_dict(state["course_head"])
+            self.course_head_opt.load_state_dict(state["course_head_opt"])
         if "generator" in state:
             try:
                 self.generator.set_state(state["generator"].cpu() if hasattr(state["generator"], "cpu") else state["generator"])

@@ -114,6 +114,10 @@ class TrainConfig:
                                             "units of mean|Q| (default 0)")
     demo_bc_steps: int | None = _f(None, "the cloning weight falls linearly to 0 over this many gradient steps "
                                          "(default 0: constant)")
+    aux_course_weight: float | None = _f(None, "an auxiliary head on the image actor's features predicts the course "
+                                               "points the critic sees, with this weight in units of mean|Q|: the "
+                                               "encoder learns the road ahead (default 0: none; docs/agent.md, "
+                                               "'Auxiliary course head')")
     ai_label_weight: float | None = _f(None, "DAgger with the built-in AI: every state the collection visits is "
                                              "labelled with the AI's action there and the actor is pulled toward "
                                              "it with this weight, in units of mean|Q| (default 0: none)")
@@ -463,6 +467,7 @@ class TrainConfig:
                                        distil_weight_final=self.distil_weight_final,
                                        distil_anneal_steps=self.distil_anneal_steps,
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
+                                       aux_course_weight=self.aux_course_weight,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps,
