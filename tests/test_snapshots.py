@@ -77,3 +77,37 @@ def test_a_branch_resumes_from_its_own_checkpoint(tmp_path):
     assert main(["train", "--out", branch, "--resume", "--epochs", "3", "--no-progress"]) == 0
     history = json.load(open(os.path.join(branch, "history.json")))["history"]
     assert [e["grad_steps"] for e in history] == [10, 20, 30]
+
+
+def test_a_snapshot_the_disk_cannot_hold_is_skipped_and_the_run_goes_on(tmp_path, monkeypatch, capsys):
+    """A snapshot holds the whole replay: on a disk without room for it (and a gigabyte more for the run's own
+    checkpoints) it is skipped with a warning that says what it needs, and training finishes."""
+    from collections import namedtuple
+    from pixelracer.train import loop
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(loop.shutil, "disk_usage", lambda path: usage(10**12, 10**12 - 10**8, 10**8))
+    run = str(tmp_path / "run")
+    summary = train(TrainConfig(**TINY, epochs=2, snapshot_steps="10", out=run))
+    assert summary["grad_steps"] == 20 and os.path.isfile(os.path.join(run, "last.pt"))
+    assert not os.path.exists(os.path.join(run, "snapshots", "step_10"))
+    err = capsys.readouterr().err
+    assert "snapshot at step 10 skipped: it needs about" in err and "has 0.1 GB" in err
+
+
+def test_a_snapshot_that_fails_midway_leaves_no_partial_folder(tmp_path, monkeypatch):
+    from pixelracer.train import loop
+
+    class FullDisk:
+        def nbytes(self):
+            return 0
+
+        def save(self, path):
+            with open(path, "wb") as f:
+                f.write(b"partial")
+            raise OSError(28, "No space left on device")
+
+    out = str(tmp_path / "run")
+    os.makedirs(out)
+    with pytest.raises(OSError, match="No space left"):
+        loop.write_snapshot(out, 10, {"x": 1}, FullDisk(), {"history": []}, {})
+    assert os.listdir(os.path.join(out, "snapshots")) == []

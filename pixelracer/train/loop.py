@@ -155,20 +155,45 @@ def switch_pedal_noise(cfg: TrainConfig, collector, grad_steps: int, writer, bar
         bar.write(f"grad step {grad_steps}: pedal noise {std:g}{cars}")
 
 
+# room a snapshot leaves on the disk for the run's own checkpoints after it (bytes)
+SNAPSHOT_HEADROOM = 1 << 30
+
+
+def snapshot_bytes(out: str, replay) -> int:
+    """About what a snapshot of this run takes on disk: the replay (saved uncompressed), and the run's
+    checkpoint, best epoch and demonstrations as they are now."""
+    files = [os.path.join(out, n) for n in ("last.pt", "best.pt", "demo_replay.npz")]
+    return int(replay.nbytes()) + sum(os.path.getsize(f) for f in files if os.path.isfile(f))
+
+
 def write_snapshot(out: str, grad_steps: int, payload: dict, replay, state: dict, resolved: dict) -> str:
     """OUT/snapshots/step_<grad_steps>/: the checkpoint, the replay, best.pt and the demonstrations if
-    there are any, the history and the config; written into a temporary folder, then renamed."""
+    there are any, the history and the config; written into a temporary folder, then renamed.
+
+    A snapshot holds the whole replay (about 2 GB for a v2 teacher), so it is skipped, with an OSError that
+    says how much it needs, when the disk lacks that and SNAPSHOT_HEADROOM more: a full disk would
+    otherwise fail the run's next checkpoint. A write that fails midway leaves no partial folder."""
     final = os.path.join(out, "snapshots", f"step_{grad_steps}")
+    need, free = snapshot_bytes(out, replay), shutil.disk_usage(out).free
+    if free < need + SNAPSHOT_HEADROOM:
+        raise OSError(f"snapshot at step {grad_steps} skipped: it needs about {need / 1e9:.1f} GB and "
+                      f"{SNAPSHOT_HEADROOM / 1e9:.1f} GB must stay free for the run's checkpoints, the disk of "
+                      f"{out!r} has {free / 1e9:.1f} GB (earlier snapshots' replay.npz files can go once "
+                      f"no branch needs them)")
     tmp = final + ".tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     os.makedirs(tmp)
-    atomic_torch_save(payload, os.path.join(tmp, "last.pt"))
-    replay.save(os.path.join(tmp, "replay.npz"))
-    for name in ("best.pt", "demo_replay.npz"):
-        if os.path.isfile(os.path.join(out, name)):
-            shutil.copyfile(os.path.join(out, name), os.path.join(tmp, name))
-    atomic_json(state, os.path.join(tmp, "history.json"))
-    atomic_json(resolved, os.path.join(tmp, "config.json"))
+    try:
+        atomic_torch_save(payload, os.path.join(tmp, "last.pt"))
+        replay.save(os.path.join(tmp, "replay.npz"))
+        for name in ("best.pt", "demo_replay.npz"):
+            if os.path.isfile(os.path.join(out, name)):
+                shutil.copyfile(os.path.join(out, name), os.path.join(tmp, name))
+        atomic_json(state, os.path.join(tmp, "history.json"))
+        atomic_json(resolved, os.path.join(tmp, "config.json"))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     shutil.rmtree(final, ignore_errors=True)
     os.replace(tmp, final)
     return final
@@ -354,9 +379,16 @@ def train(cfg: TrainConfig) -> dict:
                 due = [n for n in snapshot_steps if n <= state["grad_steps"] and n not in state.setdefault("snapshots", [])]
                 if due:
                     state["snapshots"].extend(due)
-                    where = write_snapshot(cfg.out, state["grad_steps"], payload("snapshot"), replay, state, resolved)
+                    try:
+                        where = write_snapshot(cfg.out, state["grad_steps"], payload("snapshot"), replay, state,
+                                               resolved)
+                        note = f"snapshot at grad step {state['grad_steps']}: {where} (--branch-from it)"
+                    except OSError as exc:      # a snapshot is a convenience: the run goes on without it
+                        note = f"warning: {exc}"
                     if bar is not None:
-                        bar.write(f"snapshot at grad step {state['grad_steps']}: {where} (--branch-from it)")
+                        bar.write(note)
+                    elif note.startswith("warning"):
+                        print(note, file=sys.stderr)
                 if bar is not None:
                     bar.write(_epoch_line(entry))
     except KeyboardInterrupt:
