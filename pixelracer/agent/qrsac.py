@@ -148,8 +148,8 @@ class QRSAC:
         if self.actor.inputs.encoder is None or "course" not in self.keys:
             raise ValueError(f"aux_course_weight {self.cfg.aux_course_weight} trains the actor's image encoder to "
                              f"predict the course points: it needs an image actor (agent vision or symmetric, this "
-                             f"is {self.cfg.variant!r}) and course points in the replay (agent vision, whose critic reads them; it stores "
-                             f"{list(self.keys)})")
+                             f"is {self.cfg.variant!r}) and course points in the replay (agent vision, whose "
+                             f"critic reads them; it stores {list(self.keys)})")
         head = CourseHead(self.actor.inputs.width, self.obs_shapes["course"][0]).to(self.device)
         return head, _adam(head.parameters(), self.cfg.actor_lr)
 

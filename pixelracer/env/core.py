@@ -251,7 +251,7 @@ class RaceCore:
         tyres_priced = st[:, S.ST_TYRES_OFF]
         if self.cfg.reward.edge_margin_m > 0.0:
             tyres_priced = priced_tyre_count(tyres_priced, self.tyres_near_edge(self.cfg.reward.edge_margin_m),
-                                        self.cfg.reward.edge_price)
+                                             self.cfg.reward.edge_price)
         comps = reward_components(progress - self.prev["progress"], off - self.prev["off"], wall_delta,
                                   speed, self.steer_hist[:, 0], self.steer_hist[:, 1], self.steer_hist[:, 2],
                                   self.cfg.reward, tyres_off=tyres_priced, step_s=FRAMES / 60.0)
