@@ -12,7 +12,7 @@ from pixelracer.cli import main
 from pixelracer.commands.train import select_kept_policies
 from pixelracer.train import TrainConfig
 from pixelracer.train.config import with_recipe
-from pixelracer.train.recipe import needs_teacher_stage, stage_configs, teacher_checkpoint
+from pixelracer.train.recipe import needs_teacher_stage, stage_configs, teacher_checkpoint, train_teacher_student
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "teacher_student"
 V2 = {"recipe": "teacher-student-v2", "scenario": "monza", "agent": "vision"}
@@ -105,6 +105,19 @@ def test_v2_routes_each_option_to_its_stage():
     # the first teacher-student recipe keeps its meaning
     old = with_recipe({"recipe": "teacher-student", "agent": "privileged"})
     assert old.line_start_share is None and old.pedal_noise is None and old.epochs == 0
+
+
+def test_v2_run_takes_a_teacher_only_schedule_option(tmp_path, monkeypatch):
+    # --lr-decay-start-step is the teacher's only; the whole command once refused it for want of
+    # --lr-final, which only the teacher's defaults give
+    started = []
+    monkeypatch.setattr("pixelracer.train.loop.train",
+                        lambda cfg: started.append(cfg) or {"interrupted": True})
+    given = dict(V2, out=str(tmp_path / "run"), seed=4, lr_decay_start_step=80000)
+    train_teacher_student(given)
+    assert [c.out for c in started] == [str(tmp_path / "run" / "teacher")]         # stopped after the teacher
+    assert (started[0].lr_decay_start_step, started[0].lr_final) == (80000, 0.1)
+    assert json.loads((tmp_path / "run" / "recipe.json").read_text())["lr_decay_start_step"] == 80000
 
 
 def test_v2_student_is_taught_by_the_teachers_best_epoch(tmp_path):

@@ -112,7 +112,8 @@ def train_teacher_student(given: dict) -> dict:
     from .checkpoint import atomic_json
     from .loop import train
     teacher_cfg, student_cfg = stage_configs(given)        # validates both before anything is written
-    os.makedirs(with_recipe(given).out, exist_ok=True)
+    os.makedirs(os.path.dirname(recipe_path(given)) or ".", exist_ok=True)   # not with_recipe(given): the
+    # options of one stage only (a v2 teacher's --lr-decay-start-step) need that stage's defaults
     atomic_json({k: v for k, v in given.items() if k != "resume"}, recipe_path(given))
     summaries = {}
     for name, cfg in (("teacher", teacher_cfg), ("student", student_cfg)):
