@@ -99,6 +99,8 @@ def test_v2_routes_each_option_to_its_stage():
     assert teacher.out.endswith("teacher") and student.out.endswith("student")
     with pytest.raises(ValueError, match="gradient steps"):
         stage_configs(dict(V2, hours=3.0))
+    with pytest.raises(ValueError, match="--lr-decay-start-step N, not --lr-decay-start 1.0"):
+        stage_configs(dict(V2, lr_decay_start=1.0))
     # one stage at a time: a privileged agent gets the teacher's defaults, an agent with --teacher the student's
     assert with_recipe(dict(V2, agent="privileged")).pedal_noise_late_from_step == 100000
     assert with_recipe(dict(V2, teacher="t.pt")).select_laps == 10

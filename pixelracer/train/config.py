@@ -586,10 +586,18 @@ def recipe_options(given: dict) -> dict:
             base.update(V2_STUDENT_DEFAULTS)
         elif given.get("agent", TrainConfig.agent) == "privileged":
             base.update(V2_TEACHER_DEFAULTS)
+            _check_v2_decay_in_steps(given)
     merged = {**base, **given}
     if base.get("env_options") and given.get("env_options"):
         merged["env_options"] = _merged_env_options(base["env_options"], given["env_options"])
     return merged
+
+
+def _check_v2_decay_in_steps(given: dict) -> None:
+    if given.get("lr_decay_start") and given.get("lr_decay_start_step") is None:
+        raise ValueError(f"--recipe teacher-student-v2's teacher decays its learning rate from gradient step "
+                         f"{V2_TEACHER_DEFAULTS['lr_decay_start_step']:,} (the same on every machine): move it with "
+                         f"--lr-decay-start-step N, not --lr-decay-start {given['lr_decay_start']} (hours)")
 
 
 def _merged_env_options(recipe_json: str, given_json: str) -> str:
