@@ -16,6 +16,8 @@ import json
 import statistics
 from pathlib import Path
 
+from pixelracer.train.checkpoint import atomic_json
+
 HERE = Path(__file__).parent
 
 
@@ -63,9 +65,7 @@ def main() -> None:
         cells = [f"{r['median_valid_lap_s']:8.1f}" if r["median_valid_lap_s"] else "       -" for r in rows]
         print(f"{label:<{width}}  " + "  ".join(cells))
     if args.json:
-        tmp = args.json.with_suffix(".tmp")
-        tmp.write_text(json.dumps(table, indent=1))
-        tmp.replace(args.json)
+        atomic_json(table, str(args.json))
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@ import json
 import statistics
 from pathlib import Path
 
+from pixelracer.train.checkpoint import atomic_json
+
 HERE = Path(__file__).parent
 SEEDS = {  # seed: (history files, best epoch's 10-lap mean in s, from the *_best_eval.json files)
     0: (["monza_p_ls50_s0_history.json", "monza_p_ls50br_pn25_s0_history.json"], 109.35),
@@ -60,9 +62,7 @@ def main() -> None:
                  for s in row["stretches"]]
         print(f"{seed:>4}  {row['teacher_10_lap_mean_s']:7.2f}  " + "  ".join(cells))
     if args.json:
-        tmp = args.json.with_suffix(".tmp")
-        tmp.write_text(json.dumps(table, indent=1))
-        tmp.replace(args.json)
+        atomic_json(table, str(args.json))
 
 
 if __name__ == "__main__":
