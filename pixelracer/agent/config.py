@@ -66,6 +66,14 @@ class AgentConfig:
     pedal_noise_rho: float = 0.9       # ours: its step-to-step correlation (0.9: about a second at 10 Hz)
     pedal_noise_share: float = 1.0     # ours: the share of each collector's cars whose pedal gets that noise (the
                                        # first round(share x cars)); the others' n-step returns stay free of it
+    steer_noise: float = 0.0           # ours (issue 14): std of an extra AR(1) Gaussian added to the steering of
+                                       # collected actions (clipped to [-1, 1]; not the warm-up's): sustained
+                                       # excursions from the policy's line, from which a student's teacher labels
+                                       # the way back (DART-style noise; 0: none)
+    steer_noise_rho: float = 0.9       # ours: its step-to-step correlation
+    steer_noise_share: float = 1.0     # ours: the share of each collector's cars whose steering gets that noise (the
+                                       # last round(share x cars), so that with pedal_noise_share the sets do not
+                                       # overlap when the shares add up to 1 or less)
     throttle_probe_rate: float = 0.0   # ours (issue 14): throttle probes: per control step, the chance that a probe car
                                        # not already probing starts holding full throttle (pedal +1; the policy still
                                        # steers) for U{1..throttle_probe_steps} steps, so the critics see what staying
@@ -143,6 +151,12 @@ class AgentConfig:
             raise ValueError(f"pedal_noise_share must lie in (0, 1], got {self.pedal_noise_share}")
         if not 0.0 <= self.pedal_noise_rho < 1.0:
             raise ValueError(f"pedal_noise_rho must lie in [0, 1), got {self.pedal_noise_rho}")
+        if not (math.isfinite(self.steer_noise) and self.steer_noise >= 0.0):
+            raise ValueError(f"steer_noise must be a finite std >= 0, got {self.steer_noise}")
+        if not 0.0 < self.steer_noise_share <= 1.0:
+            raise ValueError(f"steer_noise_share must lie in (0, 1], got {self.steer_noise_share}")
+        if not 0.0 <= self.steer_noise_rho < 1.0:
+            raise ValueError(f"steer_noise_rho must lie in [0, 1), got {self.steer_noise_rho}")
         if not (math.isfinite(self.throttle_probe_rate) and 0.0 <= self.throttle_probe_rate <= 1.0):
             raise ValueError(f"throttle_probe_rate must be a per-step probability in [0, 1], got {self.throttle_probe_rate}")
         if self.throttle_probe_steps < 1:

@@ -46,6 +46,12 @@ class Collector:
         self._pedal_cars = self._first_cars(self.pedal_noise_share, env.num_envs)
         self._pedal_rng = np.random.default_rng(None if seed is None else [int(seed), 7919])
         self._zp = None
+        # extra steering noise (the agent's steer_noise, steer_noise_rho): the last cars, its own random stream
+        self.steer_noise = float(getattr(agent_cfg, "steer_noise", 0.0))
+        self.steer_noise_rho = float(getattr(agent_cfg, "steer_noise_rho", 0.0))
+        self._steer_cars = self._first_cars(float(getattr(agent_cfg, "steer_noise_share", 1.0)), env.num_envs)[::-1].copy()
+        self._steer_rng = np.random.default_rng(None if seed is None else [int(seed), 15485863])
+        self._zs = None
         # throttle probes (the agent's throttle_probe_*): the last cars, their own random stream
         self.probe_rate = float(getattr(agent_cfg, "throttle_probe_rate", 0.0))
         self.probe_steps = int(getattr(agent_cfg, "throttle_probe_steps", 30))
@@ -100,6 +106,8 @@ class Collector:
             self._z = self.rng.standard_normal((self.n, 2))
         if self.pedal_noise > 0:
             self._zp = self._pedal_rng.standard_normal(self.n)
+        if self.steer_noise > 0:
+            self._zs = self._steer_rng.standard_normal(self.n)
 
     def _noise(self) -> np.ndarray:
         """(E, 2) uniform(0, 1) noise for this step (a car whose episode ended restarts its z)."""
@@ -114,6 +122,14 @@ class Collector:
         self._zp = rho * self._zp + math.sqrt(1.0 - rho * rho) * self._pedal_rng.standard_normal(self.n)
         a = np.array(a, dtype=np.float32, copy=True)
         a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp * self._pedal_cars, -1.0, 1.0)
+        return a
+
+    def _add_steer_noise(self, a: np.ndarray) -> np.ndarray:
+        """The actions with this step's AR(1) steering noise added (stationary std `steer_noise`)."""
+        rho = self.steer_noise_rho
+        self._zs = rho * self._zs + math.sqrt(1.0 - rho * rho) * self._steer_rng.standard_normal(self.n)
+        a = np.array(a, dtype=np.float32, copy=True)
+        a[:, 0] = np.clip(a[:, 0] + self.steer_noise * self._zs * self._steer_cars, -1.0, 1.0)
         return a
 
     def _apply_throttle_probes(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -166,6 +182,8 @@ class Collector:
                 a = self.policy.act(self.obs, deterministic=False, noise=u)
                 if self.pedal_noise > 0:
                     a = self._add_pedal_noise(a)
+                if self.steer_noise > 0:
+                    a = self._add_steer_noise(a)
                 if self.probe_rate > 0:
                     a, off[t] = self._apply_throttle_probes(a)
             nobs, r, te, tr, info = self.env.step(a)
@@ -182,6 +200,8 @@ class Collector:
                 self._z[done] = self.rng.standard_normal((done.size, 2))
             if done.size and self._zp is not None:
                 self._zp[done] = self._pedal_rng.standard_normal(done.size)
+            if done.size and self._zs is not None:
+                self._zs[done] = self._steer_rng.standard_normal(done.size)
             if done.size:
                 self._probe_left[done] = 0                # a probe does not carry into the next episode
             for e in done:

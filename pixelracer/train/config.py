@@ -140,6 +140,12 @@ class TrainConfig:
     pedal_noise_late_share: float | None = _f(None, "the share of the cars with pedal noise from "
                                                     "--pedal-noise-late-from-step on (the first cars, as "
                                                     "--pedal-noise-share)")
+    steer_noise: float | None = _f(None, "std of an extra AR(1) Gaussian noise on the steering of collected actions "
+                                         "(sustained excursions from the policy's line, which a student's teacher "
+                                         "labels the way back from; default 0: none)")
+    steer_noise_rho: float | None = _f(None, "its step-to-step correlation (default 0.9)")
+    steer_noise_share: float | None = _f(None, "the share of the cars whose steering gets that noise: the last "
+                                               "round(share x cars) (default 1: all)")
     throttle_probe_rate: float | None = _f(None, "throttle probes: per control step, the chance that a probe car starts "
                                                  "holding full throttle (the policy still steers) for 1 to "
                                                  "--throttle-probe-steps steps (default 0: none)")
@@ -475,6 +481,8 @@ class TrainConfig:
                                        n_step=self.n_step, gamma=self.gamma,
                                        pedal_noise=self.pedal_noise, pedal_noise_rho=self.pedal_noise_rho,
                                        pedal_noise_share=self.pedal_noise_share,
+                                       steer_noise=self.steer_noise, steer_noise_rho=self.steer_noise_rho,
+                                       steer_noise_share=self.steer_noise_share,
                                        throttle_probe_rate=self.throttle_probe_rate,
                                        throttle_probe_steps=self.throttle_probe_steps,
                                        throttle_probe_share=self.throttle_probe_share)

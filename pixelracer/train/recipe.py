@@ -19,7 +19,8 @@ import os
 
 from .config import TWO_STAGE_RECIPES, V2_TEACHER_DEFAULTS, TrainConfig, with_recipe
 
-STUDENT_ONLY = ("teacher", "distil_weight", "distil_weight_final", "distil_anneal_steps", "image")
+STUDENT_ONLY = ("teacher", "distil_weight", "distil_weight_final", "distil_anneal_steps", "image", "steer_noise",
+                "steer_noise_rho", "steer_noise_share")
 # teacher-student-v2's two-stage run: these options go to one stage only (the others to both)
 V2_STUDENT_ONLY = STUDENT_ONLY + ("epochs", "keep_policies_every", "select_laps", "select_from_step")
 V2_TEACHER_ONLY = ("teacher_epochs", "line_start_share", "std_min", "pedal_noise", "pedal_noise_rho",
