@@ -116,21 +116,27 @@ class Collector:
         self._z = rho * self._z + math.sqrt(1.0 - rho * rho) * eps
         return ndtr(self._z)
 
+    @staticmethod
+    def _ar1_step(z: np.ndarray, rho: float, rng: np.random.Generator) -> np.ndarray:
+        """The next state of a stationary N(0, 1) AR(1) process with correlation `rho`."""
+        return rho * z + math.sqrt(1.0 - rho * rho) * rng.standard_normal(z.shape[0])
+
+    @staticmethod
+    def _noised(a: np.ndarray, col: int, std: float, z: np.ndarray, cars: np.ndarray) -> np.ndarray:
+        """A copy of the actions with std x z added to column `col` of the chosen cars, clipped to [-1, 1]."""
+        a = np.array(a, dtype=np.float32, copy=True)
+        a[:, col] = np.clip(a[:, col] + std * z * cars, -1.0, 1.0)
+        return a
+
     def _add_pedal_noise(self, a: np.ndarray) -> np.ndarray:
         """The policy's actions with this step's AR(1) pedal noise added (stationary std `pedal_noise`)."""
-        rho = self.pedal_noise_rho
-        self._zp = rho * self._zp + math.sqrt(1.0 - rho * rho) * self._pedal_rng.standard_normal(self.n)
-        a = np.array(a, dtype=np.float32, copy=True)
-        a[:, 1] = np.clip(a[:, 1] + self.pedal_noise * self._zp * self._pedal_cars, -1.0, 1.0)
-        return a
+        self._zp = self._ar1_step(self._zp, self.pedal_noise_rho, self._pedal_rng)
+        return self._noised(a, 1, self.pedal_noise, self._zp, self._pedal_cars)
 
     def _add_steer_noise(self, a: np.ndarray) -> np.ndarray:
         """The actions with this step's AR(1) steering noise added (stationary std `steer_noise`)."""
-        rho = self.steer_noise_rho
-        self._zs = rho * self._zs + math.sqrt(1.0 - rho * rho) * self._steer_rng.standard_normal(self.n)
-        a = np.array(a, dtype=np.float32, copy=True)
-        a[:, 0] = np.clip(a[:, 0] + self.steer_noise * self._zs * self._steer_cars, -1.0, 1.0)
-        return a
+        self._zs = self._ar1_step(self._zs, self.steer_noise_rho, self._steer_rng)
+        return self._noised(a, 0, self.steer_noise, self._zs, self._steer_cars)
 
     def _apply_throttle_probes(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(actions with full throttle on the cars in a probe, (E,) mask of those cars); each probe car not
