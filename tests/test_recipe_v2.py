@@ -27,7 +27,8 @@ RUN_ONLY = {"out", "seed", "threads", "branch_from", "branched_from", "parameter
 _ADDED_SINCE = {None: {"edge_margin": 0.0, "edge_price": "flat"}, "env_config": {"line_start_braking_share": 0.0},
                 "env_config.reward": {"edge_margin_m": 0.0, "edge_price": "flat"},
                 "agent_config": {"aux_course_weight": 0.0, "steer_noise": 0.0, "steer_noise_rho": 0.9,
-                                 "steer_noise_share": 1.0}}
+                                 "steer_noise_share": 1.0, "actor_course_noise_lat": 0.0,
+                                 "actor_course_noise_long": 0.0, "actor_course_noise_yaw": 0.0}}
 
 
 def _with_added_defaults(shipped: dict) -> dict:

@@ -109,6 +109,12 @@ class AgentConfig:
                                        # predicts the course points (CourseHead), actor loss + w * mean|Q| * its
                                        # mean squared error, so the encoder learns the road ahead from the critic's
                                        # privileged view (needs an image actor and course points in the replay; 0: none)
+    actor_course_noise_lat: float = 0.0   # ours (issue 14): a privileged actor's update sees its course points from a
+                                       # car displaced by a random error per sample (agent/course_noise.py), the
+                                       # critics the exact ones: std of the lateral offset (m; 0: none). A teacher
+                                       # that is not sure where it is keeps the margins its vision student needs
+    actor_course_noise_long: float = 0.0  # ours: std of that error's longitudinal offset (m)
+    actor_course_noise_yaw: float = 0.0   # ours: std of that error's heading (degrees)
     critic_hidden: tuple[int, ...] | None = None  # ours (issue 14): the critics' hidden layer widths instead of
                                        # the preset's (compact: (256, 256)); None: the preset's
     actor_q: str = "min"               # how the actor's loss combines the twin critics' means: min (SAC's and the
@@ -170,6 +176,13 @@ class AgentConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite weight >= 0, got {v}")
+        for name in ("actor_course_noise_lat", "actor_course_noise_long", "actor_course_noise_yaw"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be a finite std >= 0, got {v}")
+        if self.has_actor_course_noise and self.variant != "privileged":
+            raise ValueError(f"actor_course_noise_* perturbs the course points the actor reads; only the privileged "
+                             f"agent's actor reads them (this is {self.variant!r})")
         if self.distil_anneal_steps < 0 or self.demo_bc_steps < 0 or self.ai_label_steps < 0:
             raise ValueError("distil_anneal_steps, demo_bc_steps and ai_label_steps must be >= 0")
         if self.pre_tanh_reg < 0:
@@ -190,6 +203,11 @@ class AgentConfig:
                         std_min=0.1, pre_tanh_reg=1e-3, actor_avg_tau=0.001)
         base.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**base)
+
+    @property
+    def has_actor_course_noise(self) -> bool:
+        """Whether the actor's updates see perturbed course points (any actor_course_noise_* > 0)."""
+        return max(self.actor_course_noise_lat, self.actor_course_noise_long, self.actor_course_noise_yaw) > 0
 
     def distil_weight_at(self, grad_step: int) -> float:
         """The distillation weight at gradient step `grad_step` of the student (0-based)."""

@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from . import losses as L
+from .course_noise import perturb_course
 from .config import AI_LABEL_ACTIONS, AgentConfig
 from .distributions import head_to_distribution, sample_with_log_prob
 from .networks import Actor, CourseHead, QuantileCritic, count_parameters, needed_keys
@@ -220,6 +221,16 @@ class QRSAC:
         disc = torch.as_tensor(batch["discount"], device=dev, dtype=torch.float32)
         return obs, a, R, disc, nxt
 
+    def _actor_view(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The batch as the actor's update sees it: the course points from a randomly displaced car
+        when `actor_course_noise_*` is set (agent/course_noise.py), else the batch itself."""
+        cfg = self.cfg
+        if not cfg.has_actor_course_noise:
+            return obs
+        course = perturb_course(obs["course"], cfg.actor_course_noise_lat, cfg.actor_course_noise_long,
+                                cfg.actor_course_noise_yaw, self.generator)
+        return {**obs, "course": course}
+
     def update(self, batch: dict) -> dict[str, float]:
         """One gradient step on a replay batch; returns scalar metrics."""
         cfg = self.cfg
@@ -240,7 +251,7 @@ class QRSAC:
         # 3. actor (critic parameters frozen for this pass)
         for p in self.critics.parameters():
             p.requires_grad_(False)
-        raw, features = self.actor.raw_and_features(obs)
+        raw, features = self.actor.raw_and_features(self._actor_view(obs))
         dist = head_to_distribution(raw, self.actor.distribution, self.actor.std_min, self.actor.std_max)
         new_a, logp = sample_with_log_prob(dist, self.generator)
         q = L.combine_critic_means(*(c(obs, new_a).mean(dim=1) for c in self.critics), how=cfg.actor_q)

@@ -100,6 +100,11 @@ class TrainConfig:
     std_min: float | None = _f(None, "lower bound of the policy's scale (default: the preset's)")
     actor_avg_tau: float | None = _f(None, "rate of the averaged actor that evaluations drive, 0: evaluate the "
                                            "current actor (default: the preset's, 0 paper / 0.001 compact)")
+    actor_course_noise_lat: float | None = _f(None, "privileged agent: std (m) of a lateral error in the car's position from "
+                                              "which its actor's updates see the course points (the critics see the exact "
+                                              "ones), so a teacher keeps the margins its vision student needs (default 0: none)")
+    actor_course_noise_long: float | None = _f(None, "std (m) of that error along the car (default 0)")
+    actor_course_noise_yaw: float | None = _f(None, "std (degrees) of that error's heading (default 0)")
     critic_hidden: str | None = _f(None, "the critics' hidden layer widths, comma-separated, e.g. 512,512,512 "
                                          "(default: the preset's, 256,256 compact; a student's must match its "
                                          "teacher's)")
@@ -474,6 +479,9 @@ class TrainConfig:
                                        distil_anneal_steps=self.distil_anneal_steps,
                                        demo_bc_weight=self.demo_bc_weight, demo_bc_steps=self.demo_bc_steps,
                                        aux_course_weight=self.aux_course_weight,
+                                       actor_course_noise_lat=self.actor_course_noise_lat,
+                                       actor_course_noise_long=self.actor_course_noise_long,
+                                       actor_course_noise_yaw=self.actor_course_noise_yaw,
                                        ai_label_weight=self.ai_label_weight,
                                        ai_label_weight_final=self.ai_label_weight_final,
                                        ai_label_steps=self.ai_label_steps,

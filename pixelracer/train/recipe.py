@@ -21,11 +21,13 @@ from .config import TWO_STAGE_RECIPES, V2_TEACHER_DEFAULTS, TrainConfig, with_re
 
 STUDENT_ONLY = ("teacher", "distil_weight", "distil_weight_final", "distil_anneal_steps", "image", "steer_noise",
                 "steer_noise_rho", "steer_noise_share")
+TEACHER_ONLY = ("actor_course_noise_lat", "actor_course_noise_long", "actor_course_noise_yaw")   # both recipes
 # teacher-student-v2's two-stage run: these options go to one stage only (the others to both)
 V2_STUDENT_ONLY = STUDENT_ONLY + ("epochs", "keep_policies_every", "select_laps", "select_from_step")
 V2_TEACHER_ONLY = ("teacher_epochs", "line_start_share", "std_min", "pedal_noise", "pedal_noise_rho",
                    "pedal_noise_share", "pedal_noise_until_step", "pedal_noise_late_from_step",
-                   "pedal_noise_late_share", "lr_final", "lr_decay_start", "lr_decay_start_step", "lr_decay_end_step")
+                   "pedal_noise_late_share", "lr_final", "lr_decay_start", "lr_decay_start_step", "lr_decay_end_step",
+                   *TEACHER_ONLY)
 
 
 def needs_teacher_stage(given: dict) -> bool:
@@ -58,7 +60,7 @@ def stage_configs(given: dict) -> tuple[TrainConfig, TrainConfig]:
     teacher_given = {k: v for k, v in given.items() if k not in STUDENT_ONLY and k != "resume"}
     teacher_given.update(agent="privileged", out=teacher_dir, hours=teacher_h, lr_decay_start=0.0, lr_final=1.0,
                          lr_decay_start_step=None, lr_decay_end_step=None)
-    student_given = {k: v for k, v in given.items() if k != "resume"}
+    student_given = {k: v for k, v in given.items() if k not in TEACHER_ONLY + ("resume",)}
     student_given.update(out=student_dir, hours=full.hours - teacher_h, teacher=os.path.join(teacher_dir, "last.pt"))
     if "lr_decay_start" in given:
         student_given["lr_decay_start"] = max(0.0, given["lr_decay_start"] - teacher_h)
