@@ -24,7 +24,7 @@ RUN_ONLY = {"out", "seed", "threads", "branch_from", "branched_from", "parameter
 
 
 # options added after the shipped runs, with the defaults that keep the old behaviour (None: the top level)
-_ADDED_SINCE = {None: {"edge_margin": 0.0, "edge_price": "flat"}, "env_config": {"line_start_braking_share": 0.0},
+_ADDED_SINCE = {None: {"edge_margin": 0.0, "edge_price": "flat", "teachers": 1}, "env_config": {"line_start_braking_share": 0.0},
                 "env_config.reward": {"edge_margin_m": 0.0, "edge_price": "flat"},
                 "agent_config": {"aux_course_weight": 0.0, "steer_noise": 0.0, "steer_noise_rho": 0.9,
                                  "steer_noise_share": 1.0, "actor_course_noise_lat": 0.0,
@@ -185,3 +185,46 @@ def test_two_stage_v2_command_trains_teacher_student_and_selects(tmp_path, capsy
     assert main(["train", "--out", str(out), "--resume", "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["selection"]["rows"] == selection["rows"]
+
+
+def test_two_teachers_are_planned_side_by_side_and_checked():
+    """--teachers 2: a second teacher of the next seed into OUT/teacher_2, the threads split; refused where it
+    would do nothing."""
+    from pixelracer.train.recipe import teacher_stage_configs
+    first, second = teacher_stage_configs(dict(V2, out="runs/x", seed=3, threads=2, teachers=2))
+    assert (first.seed, second.seed, first.threads, second.threads) == (3, 4, 1, 1)
+    assert first.out.endswith("teacher") and second.out == os.path.join("runs/x", "teacher_2")
+    assert first.teachers == second.teachers == 1 and first.epochs == second.epochs == 173
+    assert stage_configs(dict(V2, out="runs/x", teachers=2))[1].teachers == 1      # not the student's option
+    assert len(teacher_stage_configs(dict(V2, out="runs/x"))) == 1
+    for given in (dict(V2, teachers=2, teacher="t.pt"), dict(V2, teachers=2, agent="privileged"),
+                  {"recipe": "teacher-student", "agent": "vision", "hours": 1.0, "teachers": 2}):
+        with pytest.raises(ValueError, match="--teachers 2 trains the teachers of a two-stage run"):
+            stage_configs(given)
+    with pytest.raises(ValueError, match="1 or 2"):
+        TrainConfig(teachers=3)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_two_teachers_train_side_by_side_and_teach_one_student(tmp_path, capsys):
+    out = tmp_path / "ts2"
+    args = ["train", "--recipe", "teacher-student-v2", "--agent", "vision", "--track", "oval", "--car",
+            "alfa_romeo_4c", "--tyre", "sport_medium", "--condition", "day_clear", "--teacher-epochs", "1",
+            "--teachers", "2", "--epochs", "1", "--grad-steps-per-epoch", "5", "--keep-policies-every", "5",
+            "--select-laps", "1", "--select-from-step", "0", "--num-envs", "2", "--warmup-steps", "100",
+            "--batch-size", "16", "--replay-capacity", "5000", "--eval-laps", "1", "--eval-max-lap-s", "30",
+            "--threads", "2", "--no-progress", "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "teacher: finished" in printed and "teacher_2: finished" in printed and "student: finished" in printed
+    configs = {n: json.loads((out / n / "config.json").read_text()) for n in ("teacher", "teacher_2", "student")}
+    assert (configs["teacher"]["seed"], configs["teacher_2"]["seed"]) == (0, 1)
+    assert configs["teacher"]["threads"] == configs["teacher_2"]["threads"] == 1
+    choice = json.loads((out / "teacher_choice.json").read_text())
+    assert sorted(os.path.basename(os.path.dirname(r["checkpoint"])) for r in choice["rows"]) == ["teacher", "teacher_2"]
+    assert configs["student"]["teacher"] == choice["rows"][0]["checkpoint"] and configs["student"]["extra_teacher"] is None
+    assert (out / "teacher_2.log").is_file()
+    assert main(["train", "--out", str(out), "--resume", "--json"]) == 0       # found done, nothing retrained
+    again = json.loads(capsys.readouterr().out)
+    assert set(again) >= {"teacher", "teacher_2", "student"}

@@ -386,3 +386,66 @@ def test_aux_course_head_trains_in_the_loop_and_resumes(tmp_path):
     assert ck2["learner"]["grad_steps"] == 10
     assert any(not torch.equal(a, b) for a, b in zip(ck["learner"]["course_head"].values(),
                                                      ck2["learner"]["course_head"].values()))
+
+
+# ---- two teachers: each state labelled by the action the critics value highest ----
+def test_q_filtered_labels_on_known_values():
+    from pixelracer.agent.losses import q_filtered_labels
+    actions = torch.tensor([[[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]],        # teacher 0
+                            [[-0.1, -0.2], [-0.3, -0.4], [-0.5, -0.6]]])  # teacher 1
+    values = torch.tensor([[1.0, 5.0, 2.0], [3.0, 4.0, 2.0]])
+    labels, choice = q_filtered_labels(actions, values)
+    assert choice.tolist() == [1, 0, 0]                                    # the tie goes to the first
+    assert torch.allclose(labels, torch.tensor([[-0.1, -0.2], [0.3, 0.4], [0.5, 0.6]]))
+    with pytest.raises(ValueError, match=r"\(K, B, A\)"):
+        q_filtered_labels(actions[0], values)
+
+
+def test_two_teachers_label_each_state_with_the_critics_preferred_action():
+    """With an extra teacher, the distillation label of each state is the teacher action of the higher
+    clipped critic value, checked against the critics evaluated here, and the update reports the share."""
+    torch.manual_seed(0)
+    fast, slow = Actor("privileged", "compact", SHAPES), Actor("privileged", "compact", SHAPES)
+    with torch.no_grad():
+        fast.head[-1].bias.copy_(torch.tensor([0.6, 1.5, 0.0, 0.0]))
+        slow.head[-1].bias.copy_(torch.tensor([-0.6, -1.5, 0.0, 0.0]))
+    learner = QRSAC(AgentConfig.from_preset("compact", "vision", batch_size=32, distil_weight=1.0), SHAPES, seed=0)
+    learner.set_teacher(fast, extra=[slow])
+    obs = {k: torch.as_tensor(v) for k, v in _random_batch(np.random.default_rng(0))["obs"].items()}
+    labels, choice = learner.teacher_labels(obs)
+    with torch.no_grad():
+        acts = [fast(obs).mode, slow(obs).mode]
+        q = [torch.minimum(*(c(obs, a).mean(dim=1) for c in learner.critics)) for a in acts]
+    want = torch.where((q[1] > q[0])[:, None], acts[1], acts[0])
+    assert torch.equal(labels, want) and torch.equal(choice, (q[1] > q[0]).long())
+    assert not torch.equal(acts[0], acts[1])
+    metrics = learner.update(_random_batch(np.random.default_rng(1)))
+    assert 0.0 <= metrics["distil_first_teacher_share"] <= 1.0
+    single = QRSAC(AgentConfig.from_preset("compact", "vision", batch_size=32, distil_weight=1.0), SHAPES, seed=0)
+    single.set_teacher(fast)
+    assert single.teacher_labels(obs)[1] is None
+    assert "distil_first_teacher_share" not in single.update(_random_batch(np.random.default_rng(1)))
+
+
+def test_extra_teacher_trains_a_student_and_needs_a_teacher(tmp_path):
+    """--extra-teacher through the trainer: a policy-only export is enough (its critics are not used), and
+    without --teacher or distillation it is refused with the reason."""
+    from pixelracer.train.checkpoint import export_policy
+    common = dict(scenario=None, track="oval", car="alfa_romeo_4c", tyre="sport_medium", condition="day_clear",
+                  epochs=1, grad_steps_per_epoch=3, warmup_steps=50, num_envs=2, batch_size=16, eval_laps=0,
+                  threads=1, replay_capacity=5000, progress=False)
+    a = train(TrainConfig(**common, agent="privileged", out=str(tmp_path / "a")))["checkpoint"]
+    b = train(TrainConfig(**common, agent="privileged", seed=1, out=str(tmp_path / "b")))["checkpoint"]
+    b_policy = str(tmp_path / "b_policy.pt")
+    export_policy(b, b_policy)
+    student = with_recipe(dict(common, recipe="teacher-student", agent="vision", teacher=a, extra_teacher=b_policy,
+                               out=str(tmp_path / "student")))
+    summary = train(student)
+    hist = json.loads((tmp_path / "student" / "history.json").read_text())
+    assert summary["grad_steps"] == 3 and hist
+    saved = json.loads((tmp_path / "student" / "config.json").read_text())
+    assert saved["extra_teacher"] == b_policy
+    with pytest.raises(ValueError, match="--extra-teacher adds a second teacher"):
+        TrainConfig(extra_teacher=b_policy)
+    with pytest.raises(ValueError, match="--distil-weight > 0"):
+        TrainConfig(teacher=a, extra_teacher=b_policy)

@@ -167,3 +167,14 @@ def distillation_loss(student_action: torch.Tensor, teacher_action: torch.Tensor
     """(B, A) x 2 -> scalar mean_b sum_a (student - teacher)^2 (no gradient into the teacher)."""
     d = student_action - teacher_action.detach()
     return (d * d).sum(dim=-1).mean()
+
+
+def q_filtered_labels(teacher_actions: torch.Tensor, teacher_values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(K, B, A), (K, B) -> (B, A), (B,): for each state, the action of the teacher whose action the
+    critics value highest, and that teacher's index (a Q-filter over K teachers; ties go to the first)."""
+    if teacher_actions.dim() != 3 or teacher_values.shape != teacher_actions.shape[:2]:
+        raise ValueError(f"teacher_actions must be (K, B, A) and teacher_values (K, B); got "
+                         f"{tuple(teacher_actions.shape)} and {tuple(teacher_values.shape)}")
+    choice = teacher_values.argmax(dim=0)
+    labels = teacher_actions.gather(0, choice[None, :, None].expand(1, *teacher_actions.shape[1:]))[0]
+    return labels.detach(), choice

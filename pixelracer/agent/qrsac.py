@@ -22,6 +22,7 @@ The learner's side of the collection interface is `add(chunk)` (into the replay)
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -141,6 +142,7 @@ class QRSAC:
         self.generator.manual_seed(0 if seed is None else seed)
         self.grad_steps = 0
         self.teacher: Actor | None = None
+        self.extra_teachers: list[Actor] = []
 
     def _build_course_head(self) -> tuple[CourseHead | None, torch.optim.Adam | None]:
         """The auxiliary course head and its optimiser when `aux_course_weight` > 0 (else None, None)."""
@@ -155,18 +157,37 @@ class QRSAC:
         return head, _adam(head.parameters(), self.cfg.actor_lr)
 
     # ---- teacher-student ----
-    def set_teacher(self, teacher_actor: Actor) -> None:
+    def set_teacher(self, teacher_actor: Actor, extra: Sequence[Actor] = ()) -> None:
         """A frozen actor (a privileged agent's) whose deterministic actions on the batch's
         observations the actor is distilled toward (`AgentConfig.distil_weight`). The replay of a
         vision agent stores the course points for its critic, so the teacher labels every sampled
-        state, including the ones the student itself drove into (DAgger through the replay)."""
-        missing = [k for k in teacher_actor.inputs.keys if k not in self.keys]
-        if missing:
-            raise ValueError(f"the teacher reads {missing}, which this agent's replay does not store "
-                             f"(it stores {list(self.keys)})")
-        self.teacher = teacher_actor.to(self.device).eval()
-        for p in self.teacher.parameters():
-            p.requires_grad_(False)
+        state, including the ones the student itself drove into (DAgger through the replay).
+
+        extra: further teachers. Each state's label is then the action, among all the teachers', that
+        the critics value highest (a Q-filter), so a student of teachers that are fast in different
+        corners can learn each corner from the faster one."""
+        frozen = []
+        for actor in (teacher_actor, *extra):
+            missing = [k for k in actor.inputs.keys if k not in self.keys]
+            if missing:
+                raise ValueError(f"the teacher reads {missing}, which this agent's replay does not store "
+                                 f"(it stores {list(self.keys)})")
+            actor = actor.to(self.device).eval()
+            for p in actor.parameters():
+                p.requires_grad_(False)
+            frozen.append(actor)
+        self.teacher, self.extra_teachers = frozen[0], frozen[1:]
+
+    @torch.no_grad()
+    def teacher_labels(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The distillation labels of a batch (B, A): the teacher's actions, or with extra teachers the
+        Q-filtered choice among theirs (and the chosen teacher's index per state; None with one)."""
+        if not self.extra_teachers:
+            return self.teacher(obs).mode, None
+        actions = torch.stack([t(obs).mode for t in (self.teacher, *self.extra_teachers)])
+        values = torch.stack([L.combine_critic_means(*(c(obs, a).mean(dim=1) for c in self.critics),
+                                                     how=self.cfg.actor_q) for a in actions])
+        return L.q_filtered_labels(actions, values)
 
     def init_critics_from(self, learner_state: dict) -> None:
         """Start the critics and target critics from another learner's (the teacher's: same inputs,
@@ -261,8 +282,7 @@ class QRSAC:
         distil_w = cfg.distil_weight_at(self.grad_steps) if self.teacher is not None else 0.0
         distil = None
         if distil_w > 0:
-            with torch.no_grad():
-                teacher_a = self.teacher(obs).mode
+            teacher_a, teacher_choice = self.teacher_labels(obs)
             distil = L.distillation_loss(dist.mode, teacher_a)
             loss = loss + distil_w * q.detach().abs().mean() * distil
         bc_w = cfg.demo_bc_weight_at(self.grad_steps) if "demo" in batch else 0.0
@@ -309,6 +329,8 @@ class QRSAC:
                 "policy_scale": float(dist.scale.mean()), "critic_grad_norm": float(critic_gn),
                 "actor_grad_norm": float(actor_gn), "actor_pre_tanh_abs_max": float(raw.abs().max()),
                 **({"distil_mse": float(distil), "distil_weight": distil_w} if distil is not None else {}),
+                **({"distil_first_teacher_share": float((teacher_choice == 0).float().mean())}
+                   if distil is not None and teacher_choice is not None else {}),
                 **({"demo_bc_mse": float(bc), "demo_bc_weight": bc_w} if bc is not None else {}),
                 **({"ai_label_mse": float(ai_mse), "ai_label_weight": ai_w} if ai_mse is not None else {}),
                 **({"aux_course_mse": float(aux)} if aux is not None else {}),

@@ -29,12 +29,13 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..train.config import TrainConfig, given_options, with_recipe
     from ..train.loop import train
-    from ..train.recipe import needs_teacher_stage, stage_configs, train_teacher_student
+    from ..train.recipe import check_teachers_option, needs_teacher_stage, stage_configs, train_teacher_student
     given = given_options(args)
     two_stage = os.path.join(given.get("out", TrainConfig.out), "recipe.json")
     if given.get("resume") and os.path.isfile(two_stage):
         with open(two_stage) as f:
             given = {**json.load(f), **{k: v for k, v in given.items() if k != "resume"}}
+    check_teachers_option(given)
     if needs_teacher_stage(given):
         summaries = train_teacher_student(given)
         if not args.json:

@@ -200,11 +200,20 @@ class TrainConfig:
                                    "another generation): its critics start this agent's, it drives "
                                    "the warm-up (--warmup-driver teacher) and its actions are distilled into "
                                    "this agent's actor (--distil-weight)")
+    extra_teacher: str | None = _f(None, "with --teacher: a second teacher checkpoint (same task and course view) "
+                                         "whose actions also label every sampled state; each state's label is the "
+                                         "teacher action the critics value highest (a Q-filter), so a student of "
+                                         "two teachers fast in different corners can take each corner from the "
+                                         "faster. Its critics are not used")
     teacher_hours: float = _f(0.0, "with --recipe teacher-student and an image agent but no --teacher: first train "
                                    "the privileged teacher for this many hours into OUT/teacher, then the "
                                    "student into OUT/student (0: half of --hours)")
     teacher_epochs: int = _f(0, "with --recipe teacher-student-v2 and an image agent but no --teacher: the "
                                 "teacher's epochs before the student's --epochs (0: the recipe's 173)")
+    teachers: int = _f(1, "with --recipe teacher-student-v2 and an image agent but no --teacher: train 1 or 2 "
+                          "privileged teachers side by side (seeds S and S+1, one process each, --threads split "
+                          "between them) into OUT/teacher and OUT/teacher_2; with 2 the faster of their best epochs "
+                          "on ten flying laps teaches the student (OUT/teacher_choice.json)")
     demo_share: float = _f(0.0, "share of every batch drawn from the warm-up's demonstrations, kept in their own "
                                 "replay (RLPD; 0: none, the warm-up only seeds the replay)")
     # replay
@@ -320,6 +329,8 @@ class TrainConfig:
                              f"{self.select_from_step}")
         if self.select_laps and not self.keep_policies_every:
             raise ValueError("--select-laps chooses among kept policies: give --keep-policies-every N as well")
+        if self.teachers not in (1, 2):
+            raise ValueError(f"teachers (--teachers) must be 1 or 2, got {self.teachers}")
         if self.teacher_epochs < 0:
             raise ValueError(f"teacher_epochs must be >= 0, got {self.teacher_epochs}")
         if self.keep_policies_every is not None and self.keep_policies_every < 1:
@@ -331,6 +342,11 @@ class TrainConfig:
         self.critic_widths()          # and so is a malformed --critic-hidden
         if self.teacher and self.workers > 0:
             raise ValueError("--teacher runs in the single-process loop only (use --workers 0)")
+        if self.extra_teacher and not self.teacher:
+            raise ValueError("--extra-teacher adds a second teacher to --teacher CHECKPOINT: give --teacher as well "
+                             "(its critics start the student's)")
+        if self.extra_teacher and (self.distil_weight or 0) <= 0:
+            raise ValueError("--extra-teacher labels states for the distillation: it needs --distil-weight > 0")
         if self.teacher_hours < 0 or not math.isfinite(self.teacher_hours):
             raise ValueError(f"teacher_hours must be a finite number >= 0, got {self.teacher_hours}")
         if self.warmup_noise < 0:

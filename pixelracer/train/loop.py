@@ -234,7 +234,8 @@ def train(cfg: TrainConfig) -> dict:
     teacher = load_teacher(cfg.teacher, env_cfg, obs_shapes) if cfg.teacher else None
     if teacher is not None:
         check_teacher_discount(cfg.teacher, teacher["agent_config"], agent_cfg)
-        learner.set_teacher(teacher["actor"])
+        extra = load_teacher(cfg.extra_teacher, env_cfg, obs_shapes, need_critics=False) if cfg.extra_teacher else None
+        learner.set_teacher(teacher["actor"], extra=[extra["actor"]] if extra else [])
         if not continuing:
             learner.init_critics_from(teacher["learner"])
     demo_replay = make_demo_replay(cfg, specs, agent_cfg) if cfg.demo_share > 0 else None
@@ -455,18 +456,19 @@ def sample_batch(replay: SequenceReplay, demo_replay: SequenceReplay | None, bat
 TEACHER_VARIANTS = ("privileged", "vision")
 
 
-def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
+def load_teacher(path: str, env_cfg, obs_shapes: dict, need_critics: bool = True) -> dict:
     """A checkpoint as a teacher: its actor (frozen, on the learner's side), a `Policy` of it for the
     warm-up, and its learner state (for the critics). A teacher is privileged (its actor reads the course
     points) or vision (its actor reads the camera image, so it labels only a replay that stores images:
     another generation of a vision agent); either way its critics read the course points. It must have
     been trained on the same track, car and tyre, with the same view of the course (and, for a vision
-    teacher, the same camera image), and see observations of the same shapes."""
+    teacher, the same camera image), and see observations of the same shapes. need_critics=False (an
+    --extra-teacher, which only labels states) also takes a policy-only export."""
     from ..agent import AgentConfig
     from ..agent.qrsac import build_actor
     from .checkpoint import CRITIC_STATE_KEYS, env_config_from_checkpoint, policy_from_checkpoint
     policy, ck = policy_from_checkpoint(path)
-    if not all(k in ck["learner"] for k in CRITIC_STATE_KEYS):
+    if need_critics and not all(k in ck["learner"] for k in CRITIC_STATE_KEYS):
         raise ValueError(f"--teacher {path!r} holds no critics (a policy-only export), and a teacher's critics start "
                          f"the student's: pass its training checkpoint, or a file of `pixelracer export --with-critics`")
     tcfg = AgentConfig(**{k: v for k, v in ck["agent_config"].items() if k in AgentConfig.__dataclass_fields__})
@@ -491,7 +493,7 @@ def load_teacher(path: str, env_cfg, obs_shapes: dict) -> dict:
     for field, option in (("w_tyres_off", "--w-tyres-off"), ("edge_margin_m", "--edge-margin"),
                           ("edge_price", "--edge-price")):
         mine_w, theirs_w = getattr(env_cfg.reward, field), getattr(theirs_env.reward, field)
-        if mine_w != theirs_w:
+        if need_critics and mine_w != theirs_w:
             raise ValueError(f"--teacher {path!r} was trained with {option} {theirs_w}, this run has {mine_w}: the "
                              f"student's critics start from the teacher's, which value that reward; pass "
                              f"{option} {theirs_w}")
