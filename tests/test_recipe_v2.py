@@ -84,11 +84,11 @@ def test_v2_stages_are_the_runs_behind_the_shipped_monza_policies():
 
 
 def test_v2_routes_each_option_to_its_stage():
-    given = dict(V2, out="runs/x", seed=3, teacher_epochs=50, epochs=4, std_min=0.05, pedal_noise_late_share=0.5,
+    given = dict(V2, out="runs/x", seed=3, teacher_epochs=50, epochs=6, std_min=0.05, pedal_noise_late_share=0.5,
                  env_options='{"grayscale": true}', threads=1)
     assert needs_teacher_stage(given)
     teacher, student = stage_configs(given)
-    assert (teacher.epochs, student.epochs) == (50, 4)
+    assert (teacher.epochs, student.epochs) == (50, 6)
     # the teacher's schedule switches move with its budget: 80k, 100k, 121.5k of 173k steps
     assert (teacher.pedal_noise_until_step, teacher.pedal_noise_late_from_step, teacher.lr_decay_start_step) == \
         (round(80000 * 50 / 173), round(100000 * 50 / 173), round(121500 * 50 / 173))
@@ -138,6 +138,27 @@ def test_select_options_are_checked():
         TrainConfig(keep_policies_every=10, select_laps=-1)
     with pytest.raises(ValueError, match="teacher_epochs"):
         TrainConfig(teacher_epochs=-1)
+
+
+def test_a_selection_that_could_find_no_kept_policy_is_refused_before_training():
+    assert TrainConfig(epochs=11, keep_policies_every=1000, select_laps=10,
+                       select_from_step=5000).kept_policy_steps() == list(range(1000, 11001, 1000))
+    assert TrainConfig(epochs=3, grad_steps_per_epoch=400, keep_policies_every=1000).kept_policy_steps() == [1200]
+    with pytest.raises(ValueError, match=r"steps 1,000-4,000\. Lower --keep-policies-every"):
+        TrainConfig(epochs=4, keep_policies_every=1000, select_laps=10, select_from_step=5000)
+    with pytest.raises(ValueError, match="keeps no policy at all"):
+        TrainConfig(epochs=2, grad_steps_per_epoch=10, keep_policies_every=50, select_laps=1)
+    TrainConfig(epochs=5, keep_policies_every=1000, select_laps=10, select_from_step=5000)   # step 5,000: kept
+    TrainConfig(hours=0.1, keep_policies_every=10 ** 6, select_laps=1)        # a clock budget: not known ahead
+    with pytest.raises(ValueError, match="select-from-step"):                 # the v2 student's 5,000, 2 epochs
+        stage_configs(dict(V2, out="runs/x", epochs=2))
+
+
+def test_a_run_that_kept_no_policy_skips_its_selection_with_the_reason(tmp_path, capsys):
+    cfg = TrainConfig(hours=0.1, keep_policies_every=1000, select_laps=1, out=str(tmp_path))
+    assert select_kept_policies(cfg, quiet=True) is None
+    err = capsys.readouterr().err
+    assert "selection skipped" in err and "no policies/ folder" in err and "best.pt" in err
 
 
 def test_the_run_exports_its_fastest_valid_kept_policy_once(tmp_path):

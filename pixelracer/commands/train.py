@@ -109,7 +109,12 @@ def select_kept_policies(cfg, quiet: bool = False) -> dict | None:
     if os.path.isfile(done):
         with open(done) as f:
             return json.load(f)
-    paths = kept_policies(cfg.out, cfg.select_from_step)
+    try:
+        paths = kept_policies(cfg.out, cfg.select_from_step)
+    except FileNotFoundError as exc:      # a run on a wall-clock budget that ended before its first kept policy
+        print(f"selection skipped: {exc}; the run's own checkpoints are {os.path.join(cfg.out, 'best.pt')} and "
+              f"{os.path.join(cfg.out, 'last.pt')}", file=sys.stderr)
+        return None
     if not quiet:
         print(f"choosing among {len(paths)} kept policies on {cfg.select_laps} laps each (pixelracer select):")
 

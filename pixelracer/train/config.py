@@ -329,6 +329,7 @@ class TrainConfig:
                              f"{self.select_from_step}")
         if self.select_laps and not self.keep_policies_every:
             raise ValueError("--select-laps chooses among kept policies: give --keep-policies-every N as well")
+        self._check_selection_has_policies()
         if self.teachers not in (1, 2):
             raise ValueError(f"teachers (--teachers) must be 1 or 2, got {self.teachers}")
         if self.teacher_epochs < 0:
@@ -444,6 +445,29 @@ class TrainConfig:
         --keep-policies-every (so a policy is kept there)."""
         n = self.keep_policies_every
         return bool(n) and grad_step // n > max(grad_step - epoch_steps, 0) // n
+
+    def kept_policy_steps(self) -> list[int]:
+        """The gradient steps at which a run of --epochs keeps its policy (--keep-policies-every); [] when
+        either is not given (a run budgeted in hours alone ends where its clock says)."""
+        if not (self.epochs and self.keep_policies_every):
+            return []
+        g = self.epoch_steps
+        return [e * g for e in range(1, self.epochs + 1) if self.keeps_policy_at(e * g, g)]
+
+    def _check_selection_has_policies(self) -> None:
+        """With --select-laps and --epochs, some policy must be kept at or after --select-from-step; otherwise
+        the selection would only fail after the whole training."""
+        if not (self.select_laps and self.epochs and self.keep_policies_every):
+            return
+        kept = self.kept_policy_steps()
+        if any(step >= self.select_from_step for step in kept):
+            return
+        total = self.epochs * self.epoch_steps
+        where = f"it keeps policies at steps {kept[0]:,}-{kept[-1]:,}" if kept else "it keeps no policy at all"
+        raise ValueError(f"--select-laps chooses among the policies kept from step {self.select_from_step:,} on "
+                         f"(--select-from-step), but {self.epochs} epochs of {self.epoch_steps:,} gradient steps "
+                         f"({total:,} in all) with --keep-policies-every {self.keep_policies_every:,}: {where}. "
+                         f"Lower --keep-policies-every or --select-from-step, or train more --epochs")
 
     def _check_late_pedal_noise(self) -> None:
         step, share = self.pedal_noise_late_from_step, self.pedal_noise_late_share
