@@ -1,7 +1,7 @@
 """Median 2-lap valid evaluation lap of each Monza teacher seed by stretch of gradient steps.
 
 Asks whether a teacher's final pace can be told from its early laps (a screen of seeds at,
-say, 80k steps). Reads the committed histories of the README command's six teacher seeds
+say, 80k steps). Reads the committed histories of the README command's teacher seeds (6 and 7 from `--teachers 2`)
 (seeds 0 and 1 ran as a run to 100k and a branch of its snapshot: their two histories are
 joined, each epoch counted once) and prints, per seed, its 10-lap best-epoch figure and the
 median of its epochs' best valid 2-lap lap in each stretch, with how many epochs had one.
@@ -26,6 +26,8 @@ SEEDS = {  # seed: (history files, best epoch's 10-lap mean in s, from the *_bes
     3: (["monza_v2_s3_teacher_history.json"], 113.53),
     4: (["monza_v2_s4_teacher_history.json"], 112.81),
     5: (["monza_hold_s5_teacher_history.json"], 114.19),
+    6: (["monza_v2_t2_s6_teacher_history.json"], 114.85),      # --teachers 2, side by side with seed 7
+    7: (["monza_v2_t2_s7_teacher_history.json"], 112.24),      # its 10 laps: only 4 valid (teacher_choice.json)
 }
 STRETCHES_K = [(20, 40), (40, 60), (60, 80), (80, 100), (100, 120), (120, 140), (140, 160), (160, 173)]
 
